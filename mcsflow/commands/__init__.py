@@ -1,0 +1,13 @@
+"""CLI subcommands: each module defines ``register(app)`` and keeps heavy imports inside it."""
+
+COMMANDS: tuple[str, ...] = (
+    "check",
+    "composition",
+    "generate",
+    "run",
+    "analyse",
+    "report",
+    "ensemble",
+    "calibrate",
+    "bench",
+)

@@ -1,0 +1,57 @@
+"""Shared CLI plumbing: one-line errors with exit code 2, JSON output, not-built stubs."""
+
+from __future__ import annotations
+
+import functools
+import json
+import sys
+from collections.abc import Callable
+from typing import Any, ParamSpec, TypeVar
+
+import typer
+
+from mcsflow.errors import McsflowError, NotBuiltError
+
+P = ParamSpec("P")
+R = TypeVar("R")
+
+EXIT_USAGE = 2
+
+
+def fail(message: str) -> typer.Exit:
+    """Print ``error: message`` on stderr and return the exit (code 2) to raise."""
+    typer.echo(f"error: {message}", err=True)
+    return typer.Exit(EXIT_USAGE)
+
+
+def cli_errors(fn: Callable[P, R]) -> Callable[P, R]:
+    """Turn :class:`McsflowError` (user errors) into one stderr line and exit code 2."""
+
+    @functools.wraps(fn)
+    def wrapper(*args: P.args, **kwargs: P.kwargs) -> R:
+        try:
+            return fn(*args, **kwargs)
+        except McsflowError as err:
+            raise fail(str(err)) from None
+
+    return wrapper
+
+
+def print_json(obj: Any) -> None:
+    """Print one JSON object on one line of stdout (machine-readable last line)."""
+    sys.stdout.write(json.dumps(obj, sort_keys=False) + "\n")
+    sys.stdout.flush()
+
+
+def register_not_built(app: typer.Typer, name: str, summary: str, issue: str) -> None:
+    """Register a placeholder command that says in one line it is not built yet (exit 2)."""
+
+    @app.command(
+        name,
+        help=f"{summary} [not built yet: {issue}]",
+        context_settings={"ignore_unknown_options": True, "allow_extra_args": True},
+        add_help_option=False,
+    )
+    @cli_errors
+    def _stub(ctx: typer.Context) -> None:
+        raise NotBuiltError(f"mcsflow {name}: not built yet ({issue})")

@@ -1,0 +1,12 @@
+"""`mcsflow composition`: validate a study file and print the resolved values."""
+
+from __future__ import annotations
+
+import typer
+
+from mcsflow.commands._common import register_not_built
+
+
+def register(app: typer.Typer) -> None:
+    """Add the `composition` command to the CLI."""
+    register_not_built(app, "composition", "Validate a study file.", "being built")

@@ -1,0 +1,39 @@
+"""Configuration of the uniaxial compression test (section 4 of the paper)."""
+
+from __future__ import annotations
+
+from typing import Self
+
+from pydantic import Field, model_validator
+
+from mcsflow.config.base import Section
+
+
+class LoadingConfig(Section):
+    """Platen-driven uniaxial compression with monitoring snapshots and a post-peak stop rule."""
+
+    platen_speed: float = Field(
+        0.05,
+        gt=0.0,
+        description="speed of each platen toward the other [m/s] (PFC studies: about 0.05)",
+    )
+    stop_fraction: float = Field(
+        0.7, gt=0.0, lt=1.0, description="stop after the peak when stress < this * peak [1]"
+    )
+    strain_limit: float = Field(0.01, gt=0.0, lt=0.5, description="stop at this axial strain [1]")
+    monitoring_strains: tuple[float, ...] = Field(
+        (1.0e-3, 2.0e-3, 3.0e-3, 3.4e-3, 3.6e-3),
+        description="axial strains that take full snapshots (paper A-E) [1]",
+    )
+    relax_steps: int = Field(
+        2000, ge=0, description="relaxation steps after removing the vessel side walls [1]"
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> Self:
+        s = self.monitoring_strains
+        if any(b <= a for a, b in zip(s, s[1:], strict=False)):
+            raise ValueError("monitoring_strains must be strictly increasing")
+        if s and (s[0] <= 0 or s[-1] >= self.strain_limit):
+            raise ValueError("monitoring_strains must lie in (0, strain_limit)")
+        return self

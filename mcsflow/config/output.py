@@ -1,0 +1,25 @@
+"""Configuration of the run store (Zarr v3): sampling, chunking, checkpoints, AE taps."""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from mcsflow.config.base import Section
+
+
+class OutputConfig(Section):
+    """What the run writes and how often."""
+
+    history_every: int = Field(50, ge=1, description="steps between history rows [1]")
+    checkpoint_every: int = Field(
+        20_000, ge=1, description="steps between checkpoints (engine state + writer marks) [1]"
+    )
+    chunk_rows: int = Field(
+        65_536, ge=16, description="rows per chunk of the appendable groups [1]"
+    )
+    ae_window_max: int = Field(
+        200,
+        ge=1,
+        description="W_max: steps after each crack for which the contact forces of its source "
+        "discs are recorded; upper bound of any AE window [1]",
+    )
