@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from typing import Self
 
 from pydantic import Field, model_validator
@@ -32,7 +33,7 @@ class LoadingConfig(Section):
     @model_validator(mode="after")
     def _check(self) -> Self:
         s = self.monitoring_strains
-        if any(b <= a for a, b in zip(s, s[1:], strict=False)):
+        if any(b <= a for a, b in itertools.pairwise(s)):
             raise ValueError("monitoring_strains must be strictly increasing")
         if s and (s[0] <= 0 or s[-1] >= self.strain_limit):
             raise ValueError("monitoring_strains must lie in (0, strain_limit)")

@@ -1,0 +1,95 @@
+"""Study configuration: defaults, validation errors with key paths, schema freshness."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import jsonschema
+import pytest
+
+from mcsflow.config import Study, load_study
+from mcsflow.config.schema import SCHEMA_NAME, render
+from mcsflow.errors import ConfigError
+from mcsflow.registry import schema_dir
+
+
+def _write(tmp_path: Path, text: str) -> Path:
+    p = tmp_path / "study.toml"
+    p.write_text(text)
+    return p
+
+
+def test_empty_file_gives_defaults(tmp_path: Path) -> None:
+    s = load_study(_write(tmp_path, ""))
+    assert s.composition.n_lab == 0.405
+    assert s.engine.alpha == pytest.approx(0.0157, abs=5e-5)
+    assert s.base_dir == str(tmp_path.resolve())
+    with pytest.raises(Exception, match="frozen"):
+        s.geometry.width = 1.0  # type: ignore[misc]
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[composition]\nn_lab = 1.5\n", r"composition\.n_lab: Input should be less than 1"),
+        ("[composition]\nn_lab = 0\n", r"composition\.n_lab: Input should be greater than 0"),
+        ("[composition]\nporosity = 0.3\n", r"composition\.porosity: unknown key"),
+        ("[nonsense]\na = 1\n", r"nonsense: unknown key"),
+        ("[geometry]\nwidth = 'wide'\n", r"geometry\.width: Input should be a valid number"),
+        ("[geometry]\nwidth = -0.05\n", r"geometry\.width: Input should be greater than 0"),
+        ("[calcite]\nr_min = 6e-4\n", r"calcite: r_min \(0\.0006\) must be smaller than r_max"),
+        ("[calcite]\nr_min = -1e-4\n", r"calcite\.r_min: Input should be greater than 0"),
+        ("[calcite]\ngamma = 1.0\n", r"calcite\.gamma: Input should be less than 1"),
+        ("[loading]\nplaten_speed = 0\n", r"loading\.platen_speed: Input should be greater"),
+        ("[materials.sand_sand]\nemod = -1\n", r"materials\.sand_sand\.emod: Input should be"),
+        ("[engine]\nquality_factor = -3\n", r"engine\.quality_factor: Input should be greater"),
+    ],
+)
+def test_bad_values_name_the_key(tmp_path: Path, text: str, message: str) -> None:
+    with pytest.raises(ConfigError, match=message) as info:
+        load_study(_write(tmp_path, text))
+    msg = str(info.value)
+    assert "\n" not in msg
+    assert msg.startswith(str(tmp_path / "study.toml"))
+
+
+def test_missing_and_malformed_files(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="no such study file"):
+        load_study(tmp_path / "missing.toml")
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_study(_write(tmp_path, "[composition\n"))
+
+
+def test_several_problems_are_counted(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match=r"\(and 1 more problem\)"):
+        load_study(_write(tmp_path, "[geometry]\nwidth = -1\nheight = -1\n"))
+
+
+def test_overrides_are_validated(tmp_path: Path) -> None:
+    s = load_study(_write(tmp_path, ""))
+    assert s.with_overrides(**{"geometry.scale": 0.1}).geometry.scale == 0.1
+    with pytest.raises(ConfigError, match=r"geometry\.scale"):
+        s.with_overrides(**{"geometry.scale": 2.0})
+
+
+def test_committed_schema_is_fresh() -> None:
+    path = schema_dir() / SCHEMA_NAME
+    assert path.read_text(encoding="utf-8") == render(), (
+        "data_schemas/config.schema.json is stale: run python -m mcsflow.config.schema --write"
+    )
+
+
+def test_schema_accepts_defaults_and_rejects_unknown_keys() -> None:
+    schema = json.loads((schema_dir() / SCHEMA_NAME).read_text())
+    data = Study().model_dump(mode="json")
+    data.pop("base_dir")
+    jsonschema.validate(data, schema)
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate({"geometry": {"wdth": 1.0}}, schema)
+
+
+def test_workflow_studies_load() -> None:
+    studies = sorted((Path(__file__).parents[2] / "workflows").glob("*.toml"))
+    for p in studies:
+        load_study(p)
