@@ -32,9 +32,9 @@ def _module_name(path: Path) -> str:
     return ".".join(parts)
 
 
-def _imports(path: Path) -> list[str]:
+def _imports(path: Path, mod: str | None = None) -> list[str]:
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
-    mod = _module_name(path)
+    mod = mod or _module_name(path)
     package = mod if path.name == "__init__.py" else mod.rsplit(".", 1)[0]
     found: list[str] = []
     for node in ast.walk(tree):
@@ -89,18 +89,15 @@ def test_import_rules(path: Path) -> None:
 
 def test_rule_checker_catches_violations(tmp_path: Path) -> None:
     """The checker resolves relative imports and flags forbidden ones (the rule can fail)."""
-    probe = PKG / "ae" / "_probe_for_test.py"
-    try:
-        probe.write_text("from ..engine import kernels\nimport mcsflow.cli\nimport numpy\n")
-        names = _imports(probe)
-        assert "mcsflow.engine" in names
-        assert violations(_module_name(probe), names) == [
-            "mcsflow.engine",
-            "mcsflow.engine.kernels",
-            "mcsflow.cli",
-        ]
-    finally:
-        probe.unlink()
+    probe = tmp_path / "probe.py"
+    probe.write_text("from ..engine import kernels\nimport mcsflow.cli\nimport numpy\n")
+    names = _imports(probe, "mcsflow.ae.probe")
+    assert "mcsflow.engine" in names
+    assert violations("mcsflow.ae.probe", names) == [
+        "mcsflow.engine",
+        "mcsflow.engine.kernels",
+        "mcsflow.cli",
+    ]
     assert violations("mcsflow.engine.kernels.bond", ["scipy.spatial"]) == ["scipy.spatial"]
     assert violations("mcsflow.engine.kernels.bond", ["mcsflow.materials"]) == ["mcsflow.materials"]
     assert violations("mcsflow.io.store", ["mcsflow.registry", "xarray"]) == []
