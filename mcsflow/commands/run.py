@@ -1,14 +1,127 @@
-"""`mcsflow run`: run a uniaxial compression test into a Zarr run store."""
+"""`mcsflow run`: a uniaxial compression test streamed into a Zarr run store."""
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import typer
 
-from mcsflow.commands._common import register_not_built
+from mcsflow.commands._common import cli_errors, fail, print_json
 
 
 def register(app: typer.Typer) -> None:
     """Add the `run` command to the CLI."""
-    register_not_built(
-        app, "run", "Run a uniaxial compression test into a Zarr run store.", "issue 5, run store"
-    )
+
+    @app.command("run")
+    @cli_errors
+    def run(
+        config: Path = typer.Argument(..., help="study file (TOML)"),
+        out: Path = typer.Option(..., "--out", help="run store to write (Zarr v3 folder)"),
+        specimen: Path | None = typer.Option(
+            None, "--specimen", help="specimen store from `mcsflow generate` (default: generate)"
+        ),
+        scale: float | None = typer.Option(None, "--scale", help="override geometry.scale"),
+        seed: int | None = typer.Option(None, "--seed", help="override study.seed"),
+        threads: int | None = typer.Option(None, "--threads", help="override engine.threads"),
+        resume: bool = typer.Option(False, "--resume", help="continue from the last checkpoint"),
+        overwrite: bool = typer.Option(False, "--overwrite", help="replace an existing store"),
+        as_json: bool = typer.Option(False, "--json", help="last line: the summary as JSON"),
+    ) -> None:
+        """Run the uniaxial compression test of the study into a run store."""
+        from mcsflow.config import load_study
+        from mcsflow.runner import config_from_store, resume_run, start_run
+
+        log = _logger(as_json)
+        if resume and overwrite:
+            raise fail("--resume and --overwrite: give one of them")
+        if resume:
+            load_study(config)  # the file must still be valid; the stored config is used
+            study = config_from_store(out)
+            if threads is not None:
+                study = study.with_overrides(**{"engine.threads": threads})
+            job = resume_run(study, out, log=log)
+        else:
+            study = load_study(config)
+            changes: dict[str, object] = {}
+            if scale is not None:
+                changes["geometry.scale"] = scale
+            if seed is not None:
+                changes["study.seed"] = seed
+            if threads is not None:
+                changes["engine.threads"] = threads
+            if changes:
+                study = study.with_overrides(**changes)
+            job = start_run(study, out, specimen=specimen, overwrite=overwrite, log=log)
+        try:
+            with _progress(job, quiet=as_json) as progress:
+                summary = job.run(progress)
+        except KeyboardInterrupt:
+            typer.echo(
+                f"interrupted at step {job.sim.step}: checkpoint saved; continue with "
+                f"`mcsflow run {config} --out {out} --resume`",
+                err=True,
+            )
+            raise typer.Exit(130) from None
+        if as_json:
+            print_json(summary.as_dict())
+        else:
+            typer.echo(summary.paragraph())
+            typer.echo(f"run store: {out}")
+
+
+def _logger(quiet: bool):  # type: ignore[no-untyped-def]
+    def log(msg: str) -> None:
+        if not quiet:
+            typer.echo(msg, err=True)
+
+    return log
+
+
+class _progress:
+    """A rich progress line: strain, stress, cracks, steps/s, ETA to the strain limit."""
+
+    def __init__(self, job, *, quiet: bool) -> None:  # type: ignore[no-untyped-def]
+        self.job = job
+        self.quiet = quiet
+        self.bar = None
+        self.task = None
+
+    def __enter__(self):  # type: ignore[no-untyped-def]
+        if self.quiet:
+            return None
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+        self.bar = Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            TextColumn("{task.fields[info]}"),
+            TimeElapsedColumn(),
+            transient=False,
+            redirect_stdout=False,
+            console=None,
+        )
+        limit = self.job.study.loading.strain_limit
+        self.bar.start()
+        self.task = self.bar.add_task("compressing", total=limit, info="")
+        state = {"rate": 0.0}
+
+        def update(p, rate: float) -> None:  # type: ignore[no-untyped-def]
+            state["rate"] = 0.8 * state["rate"] + 0.2 * rate if state["rate"] else rate
+            steps_left = 0.0
+            if p.strain > 0 and p.step > 0:
+                steps_left = (limit - p.strain) / (p.strain / p.step)
+            eta = steps_left / state["rate"] if state["rate"] else float("nan")
+            info = (
+                f"ε {p.strain * 1e3:6.3f} ‰  σ {p.stress / 1e6:6.3f} MPa  "
+                f"cracks {p.cracks_tensile + p.cracks_shear:6d}  "
+                f"{state['rate']:7.0f} steps/s  ETA ≤ {eta:5.0f} s"
+            )
+            self.bar.update(self.task, completed=min(p.strain, limit), info=info)
+
+        return update
+
+    def __exit__(self, *exc: object) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+            sys.stderr.flush()

@@ -1,0 +1,143 @@
+"""The uniaxial compression test of section 4 of the paper, on an engine :class:`Simulation`.
+
+Protocol: the vessel's side walls are removed, the specimen relaxes for ``relax_steps``, then the
+top and bottom platens (walls) move toward each other at ``platen_speed`` each; the sides are free.
+
+Probes (per unit thickness t):
+- axial stress σ = ½ (|F_top,y| + |F_bottom,y|) / (w t) [Pa], compression positive, with w the
+  current specimen width from the disc extremes (max(x + R) − min(x − R));
+- axial strain ε = (g0 − g) / g0 [1], g the platen gap, g0 its value when loading starts;
+- lateral strain ε_l = (w − w0) / w0 [1], expansion positive.
+
+Default speed: 0.05 m/s per platen, the value of the PFC studies of 50 × 100 mm specimens (strain
+rate 1 /s at full scale). The test is quasi-static when the loading time to the peak (ε_p / rate,
+a few ms) is long against the time a P wave needs to cross the specimen (H / V_p ≈ 0.1 m / 1 km/s
+= 0.1 ms); ``tests/loading`` checks that halving the speed moves σ_p, E and ε_p by < 3 %.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mcsflow.config.loading import LoadingConfig
+from mcsflow.engine import Simulation
+
+
+@dataclass(frozen=True, slots=True)
+class Probe:
+    """One sample of the test: the ``history`` row (units as in the variable registry)."""
+
+    step: int
+    time: float
+    strain: float
+    stress: float
+    lateral_strain: float
+    wall_top: float
+    wall_bottom: float
+    cracks_tensile: int
+    cracks_shear: int
+    kinetic_energy: float
+    strain_energy: float
+
+    def row(self) -> dict[str, np.ndarray]:
+        """The probe as a one-row ``history`` append (exact registry dtypes)."""
+        ints = {"step", "cracks_tensile", "cracks_shear"}
+        return {
+            k: np.array([getattr(self, k)], dtype=np.int64 if k in ints else np.float64)
+            for k in self.__slots__  # type: ignore[attr-defined]
+        }
+
+
+def specimen_width(sim: Simulation) -> float:
+    """Width of the specimen from the disc extremes, max(x + R) − min(x − R) [m]."""
+    s = sim.state
+    return float(np.max(s.x + s.radius) - np.min(s.x - s.radius))
+
+
+class UniaxialTest:
+    """Platen-driven compression of a specimen whose vessel walls are ``bottom, top, sides``.
+
+    Parameters
+    ----------
+    sim: the simulation holding the specimen and its vessel walls.
+    cfg: the ``[loading]`` section.
+    bottom, top: wall ids of the platens (horizontal segments).
+    sides: wall ids removed before loading.
+    """
+
+    def __init__(
+        self,
+        sim: Simulation,
+        cfg: LoadingConfig,
+        *,
+        bottom: int,
+        top: int,
+        sides: tuple[int, ...] = (),
+    ) -> None:
+        self.sim = sim
+        self.cfg = cfg
+        self.bottom = bottom
+        self.top = top
+        self.sides = sides
+        self.gap0 = 0.0
+        self.width0 = 0.0
+
+    # ------------------------------------------------------------------ state
+    def _gap(self) -> float:
+        pos = self.sim.wall_positions()
+        return float(pos[self.top, 1] - pos[self.bottom, 1])
+
+    def prepare(self) -> None:
+        """Remove the side walls, relax, record the reference gap and width, start the platens."""
+        sim = self.sim
+        if self.sides:
+            sim.remove_walls(list(self.sides))
+        for w in (self.bottom, self.top):
+            sim.set_wall_velocity(w, 0.0, 0.0)
+        if self.cfg.relax_steps:
+            sim.run(self.cfg.relax_steps)
+        self.gap0 = self._gap()
+        self.width0 = specimen_width(sim)
+        self.start()
+
+    def start(self) -> None:
+        """Set the platen velocities (bottom up, top down)."""
+        v = self.cfg.platen_speed
+        self.sim.set_wall_velocity(self.bottom, 0.0, v)
+        self.sim.set_wall_velocity(self.top, 0.0, -v)
+
+    def state(self) -> dict[str, float]:
+        """Reference values to checkpoint (restored by :meth:`restore`)."""
+        return {"gap0": self.gap0, "width0": self.width0}
+
+    def restore(self, values: dict[str, float]) -> None:
+        """Restore the reference gap and width after a resume (velocities are engine state)."""
+        self.gap0 = float(values["gap0"])
+        self.width0 = float(values["width0"])
+
+    # ------------------------------------------------------------------ probes
+    def probe(self, *, energies: bool = True) -> Probe:
+        """Sample stress, strains, platen positions, crack counts and energies now."""
+        sim = self.sim
+        pos = sim.wall_positions()
+        f = sim.wall_forces()
+        width = specimen_width(sim)
+        force = 0.5 * (abs(f[self.top, 1]) + abs(f[self.bottom, 1]))
+        thickness = 1.0
+        gap = float(pos[self.top, 1] - pos[self.bottom, 1])
+        nt, ns = sim.crack_counts()
+        return Probe(
+            step=sim.step,
+            time=sim.time,
+            strain=(self.gap0 - gap) / self.gap0 if self.gap0 > 0 else 0.0,
+            stress=force / (width * thickness),
+            lateral_strain=(width - self.width0) / self.width0 if self.width0 > 0 else 0.0,
+            wall_top=float(pos[self.top, 1]),
+            wall_bottom=float(pos[self.bottom, 1]),
+            cracks_tensile=nt,
+            cracks_shear=ns,
+            kinetic_energy=sim.kinetic_energy() if energies else float("nan"),
+            strain_energy=sim.strain_energy() if energies else float("nan"),
+        )

@@ -1,0 +1,348 @@
+"""A uniaxial compression run composed of its parts (HOOMD style): specimen → engine →
+loading protocol → run-store writer, advanced in blocks until the stop rule fires.
+
+Order of work per block (Python runs once per block, the engine once per compiled call):
+1. ``sim.run(n)`` up to the next history sample (``output.history_every`` steps);
+2. drain the cracks whose AE window has passed and their tap rows → ``cracks``, ``ae_taps``;
+3. probe → one ``history`` row; monitoring strains crossed → ``snapshots/<A..E>``; a new
+   stress maximum → the ``peak`` snapshot is refreshed (kept in memory, written at checkpoints
+   and at the end);
+4. the stop rule (post-peak fraction or strain limit);
+5. every ``output.checkpoint_every`` steps: checkpoint (engine state + writers' marks + the
+   run layer's own state), so ``--resume`` continues bit for bit.
+
+This module composes every layer, so only the CLI and workflows import it.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mcsflow.config.study import Study
+from mcsflow.engine import Simulation
+from mcsflow.errors import ConfigError, InputFileError, RunError
+from mcsflow.io import RunStore
+from mcsflow.loading.rules import MonitoringPoints, StopRule
+from mcsflow.loading.uniaxial import Probe, UniaxialTest
+from mcsflow.materials import poisson_from_kratio, shear_wave_speed, table_from_config
+
+# vessel wall ids as the specimen builder lays them (left, right, bottom, top)
+WALL_LEFT, WALL_RIGHT, WALL_BOTTOM, WALL_TOP = 0, 1, 2, 3
+
+
+@dataclass(frozen=True, slots=True)
+class RunSummary:
+    """End-of-run numbers (the ``--json`` line of ``mcsflow run``)."""
+
+    peak_stress_Pa: float
+    peak_strain: float
+    cracks: int
+    cracks_tensile: int
+    cracks_shear: int
+    steps: int
+    seconds: float
+    stopped_by: str
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain dict in the documented key order."""
+        return {k: getattr(self, k) for k in self.__slots__}  # type: ignore[attr-defined]
+
+    def paragraph(self) -> str:
+        """A one-paragraph human summary."""
+        return (
+            f"Peak stress {self.peak_stress_Pa / 1e6:.3f} MPa at axial strain "
+            f"{self.peak_strain * 1e3:.3f} per mille; {self.cracks} cracks "
+            f"({self.cracks_tensile} tensile, {self.cracks_shear} shear) in {self.steps} steps; "
+            f"stopped by {self.stopped_by.replace('_', ' ')}; wall time {self.seconds:.1f} s."
+        )
+
+
+Progress = Callable[[Probe, float], None]
+"""Called after every history sample with the probe and the steps/s of the last block."""
+
+
+def _snapshot_arrays(sim: Simulation) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    s = sim.state
+    discs = {
+        "x": s.x.copy(),
+        "y": s.y.copy(),
+        "r": s.radius.copy(),
+        "rotation": s.theta.copy(),
+        "clump": s.clump.astype(np.int64),
+        "vx": s.vx.copy(),
+        "vy": s.vy.copy(),
+        "omega": s.omega.copy(),
+    }
+    c = sim.contacts()
+    contacts = {k: np.asarray(v) for k, v in c.items()}
+    contacts["bonded"] = contacts["bonded"].astype(np.int8)
+    return discs, contacts
+
+
+def check_ae_window(study: Study, sim: Simulation) -> None:
+    """Refuse a W_max shorter than the longest AE crack window the analysis may ask for.
+
+    ``ae.window = "steps"``: W_max ≥ ``window_steps``. ``"shear_wave"``: W_max ≥ the duration
+    t_d = 2 R_max / (0.5 V_s) (eq 16) of a crack at the largest source (the larger of the
+    biggest sand disc and the biggest crystal, R_max of the calcite) in steps.
+    """
+    wmax = study.output.ae_window_max
+    if study.ae.window == "steps":
+        need = study.ae.window_steps
+    else:
+        table = table_from_config(study.materials, study.base_dir)
+        sources = (
+            ("sand_sand", study.sand.density),
+            ("calcite_calcite", study.calcite.density),
+        )
+        vs = min(
+            shear_wave_speed(table[c].emod, poisson_from_kratio(table[c].kratio), rho)
+            for c, rho in sources
+        )
+        r_max = max(float(np.max(sim.state.radius)), study.calcite.r_max)
+        need = math.ceil(2.0 * r_max / (0.5 * vs) / sim.dt)
+    if wmax < need:
+        raise ConfigError(
+            f"output.ae_window_max: {wmax} steps is shorter than the AE window rule needs "
+            f"({need} steps for ae.window = {study.ae.window!r}); raise it to at least {need}"
+        )
+
+
+def _set_timestep(study: Study, sim: Simulation) -> None:
+    """Time step after the bonds are in (their stiffness lowers the critical step)."""
+    eng = study.engine
+    crit = sim.critical_timestep()
+    if eng.timestep is not None:
+        if eng.timestep > crit:
+            raise ConfigError(
+                f"engine.timestep: {eng.timestep:.4g} s is above the critical step "
+                f"{crit:.4g} s of this specimen"
+            )
+        sim.dt = eng.timestep
+    else:
+        sim.dt = eng.safety_factor * crit
+
+
+class CompressionRun:
+    """One uniaxial compression run writing into one run store."""
+
+    def __init__(
+        self,
+        study: Study,
+        store: RunStore,
+        sim: Simulation,
+        test: UniaxialTest,
+        *,
+        seed: int,
+    ) -> None:
+        self.study = study
+        self.store = store
+        self.sim = sim
+        self.test = test
+        self.seed = seed
+        out = study.output
+        self.every = out.history_every
+        self.ckpt_every = max(self.every, (out.checkpoint_every // self.every) * self.every)
+        self.rule = StopRule(study.loading.stop_fraction, study.loading.strain_limit)
+        self.monitor = MonitoringPoints(study.loading.monitoring_strains)
+        self.peak_snapshot: tuple[Any, ...] | None = None
+        self.peak_written = -1
+        self.interrupted = False
+
+    # -------------------------------------------------------------- persistence
+    def _extra(self) -> dict[str, Any]:
+        r = self.rule
+        return {
+            "loading": self.test.state(),
+            "rule": [r.peak_stress, r.peak_strain, r.peak_step, r.reason],
+            "monitor_done": self.monitor.done,
+            "peak_written": self.peak_written,
+        }
+
+    def restore(self, extra: dict[str, Any]) -> None:
+        """Restore the run layer's state from a checkpoint's ``extra``."""
+        self.test.restore(extra["loading"])
+        ps, pe, pstep, reason = extra["rule"]
+        self.rule.peak_stress, self.rule.peak_strain = float(ps), float(pe)
+        self.rule.peak_step, self.rule.reason = int(pstep), reason
+        self.monitor.restore(int(extra["monitor_done"]))
+        self.peak_written = int(extra["peak_written"])
+
+    def _write_peak(self) -> None:
+        if self.peak_snapshot is None or self.peak_written == self.peak_snapshot[0].step:
+            return
+        probe, discs, contacts = self.peak_snapshot
+        self._snapshot("peak", probe, discs, contacts)
+        self.peak_written = probe.step
+
+    def _snapshot(self, point: str, p: Probe, discs: Any = None, contacts: Any = None) -> None:
+        if discs is None:
+            discs, contacts = _snapshot_arrays(self.sim)
+        self.store.write_snapshot(
+            point,
+            discs=discs,
+            contacts=contacts,
+            step=p.step,
+            time=p.time,
+            strain=p.strain,
+            stress=p.stress,
+        )
+
+    def _drain(self, final: bool = False) -> None:
+        cracks = self.sim.drain_cracks(final=final)
+        taps = self.sim.drain_taps(final=final)
+        if cracks["step"].size:
+            self.store.cracks.append(cracks)
+        if taps["crack"].size:
+            self.store.ae_taps.append(taps)
+
+    def checkpoint(self) -> None:
+        """Drain, refresh the peak snapshot and save a checkpoint at the current step."""
+        self._drain()
+        self._write_peak()
+        self.store.checkpoint(self.sim.step, self.sim.get_state(), extra=self._extra())
+
+    # ------------------------------------------------------------------- loop
+    def run(self, progress: Progress | None = None) -> RunSummary:
+        """Advance until the stop rule fires; returns the summary (store closed complete)."""
+        t0 = time.perf_counter()
+        sim = self.sim
+        old = signal.getsignal(signal.SIGINT)
+        signal.signal(signal.SIGINT, self._on_sigint)
+        try:
+            reason = self.rule.reason
+            while reason is None:
+                tb = time.perf_counter()
+                n = self.every - sim.step % self.every
+                sim.run(n)
+                rate = n / max(time.perf_counter() - tb, 1e-9)
+                self._drain()
+                p = self.test.probe()
+                self.store.history.append(p.row())
+                for point in self.monitor.due(p.strain):
+                    self._snapshot(point, p)
+                before = self.rule.peak_step
+                reason = self.rule.update(p.step, p.strain, p.stress)
+                if self.rule.peak_step != before:
+                    self.peak_snapshot = (p, *_snapshot_arrays(sim))
+                if progress is not None:
+                    progress(p, rate)
+                if reason is None and sim.step % self.ckpt_every == 0:
+                    self.checkpoint()
+                if self.interrupted and reason is None:
+                    self.checkpoint()
+                    self.store.close(complete=False)
+                    raise KeyboardInterrupt
+            self._drain(final=True)
+            self._write_peak()
+            self._snapshot("final", self.test.probe())
+            self.store.close(complete=True)
+        finally:
+            signal.signal(signal.SIGINT, old)
+        nt, ns = sim.crack_counts()
+        return RunSummary(
+            peak_stress_Pa=self.rule.peak_stress,
+            peak_strain=self.rule.peak_strain,
+            cracks=nt + ns,
+            cracks_tensile=nt,
+            cracks_shear=ns,
+            steps=sim.step,
+            seconds=time.perf_counter() - t0,
+            stopped_by=reason,
+        )
+
+    def _on_sigint(self, signum: int, frame: Any) -> None:
+        self.interrupted = True
+
+
+def start_run(
+    study: Study,
+    out: Path,
+    *,
+    specimen: Path | None = None,
+    seed: int | None = None,
+    overwrite: bool = False,
+    log: Callable[[str], None] = lambda s: None,
+) -> CompressionRun:
+    """Build (or load) the specimen, validate the time step and AE window, create the store."""
+    from mcsflow.specimen.build import build_simulation, build_specimen, load_specimen
+
+    seed = study.study.seed if seed is None else seed
+    if out.exists() and not overwrite:
+        raise InputFileError(f"{out}: exists; use --resume to continue it or --overwrite")
+    if specimen is not None:
+        log(f"loading specimen {specimen}")
+        spec = load_specimen(specimen)
+    else:
+        log("generating the specimen")
+        spec = build_specimen(study, seed=seed)
+    sim = build_simulation(spec, study)
+    _set_timestep(study, sim)
+    check_ae_window(study, sim)
+    store = RunStore.create(
+        out,
+        config_json=study.to_json(),
+        seed=seed,
+        attrs={"scale": study.geometry.scale, "threads": study.engine.threads},
+        overwrite=overwrite,
+        chunk_rows=study.output.chunk_rows,
+    )
+    store.write_group("specimen", spec.to_dataset())
+    store.set_group_attrs("ae_taps", window_max=sim.window_max, timestep=sim.dt)
+    store.set_group_attrs("cracks", timestep=sim.dt)
+    test = UniaxialTest(
+        sim, study.loading, bottom=WALL_BOTTOM, top=WALL_TOP, sides=(WALL_LEFT, WALL_RIGHT)
+    )
+    log(f"relaxing {study.loading.relax_steps} steps without side walls (dt = {sim.dt:.3g} s)")
+    test.prepare()
+    return CompressionRun(study, store, sim, test, seed=seed)
+
+
+def resume_run(
+    study: Study, out: Path, log: Callable[[str], None] = lambda s: None
+) -> CompressionRun:
+    """Reopen an unfinished store, trim it to its last checkpoint and restore every layer."""
+    store = RunStore.open_for_resume(out)
+    ck = store.load_checkpoint()
+    if ck is None:
+        raise InputFileError(f"{out}: no checkpoint to resume from; start again with --overwrite")
+    table = table_from_config(study.materials, study.base_dir)
+    sim = Simulation.from_state(ck.state, table, threads=study.engine.threads)
+    test = UniaxialTest(
+        sim, study.loading, bottom=WALL_BOTTOM, top=WALL_TOP, sides=(WALL_LEFT, WALL_RIGHT)
+    )
+    seed = int(study.study.seed)
+    run = CompressionRun(study, store, sim, test, seed=seed)
+    run.restore(ck.extra)
+    log(f"resuming {out} at step {ck.step}")
+    return run
+
+
+def config_from_store(path: Path) -> Study:
+    """The study a run store was started with (root attr ``config``)."""
+    from mcsflow.config.study import study_from_dict
+    from mcsflow.io import run_config
+
+    try:
+        data = run_config(path)
+    except (OSError, KeyError, ValueError) as err:
+        raise InputFileError(f"{path}: cannot read the run's config ({err})") from None
+    return study_from_dict(data, source=f"{path} (stored config)")
+
+
+__all__ = [
+    "CompressionRun",
+    "RunError",
+    "RunSummary",
+    "config_from_store",
+    "resume_run",
+    "start_run",
+]
