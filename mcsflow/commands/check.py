@@ -108,4 +108,4 @@ def register(app: typer.Typer) -> None:
             for k, v in rows:
                 table.add_row(k, v)
             console.print(table)
-        console.print(f"[green]ok[/green]: {config} is valid")
+        typer.echo(f"ok: {config} is valid")

@@ -65,7 +65,33 @@ class PackingConfig(Section):
     porosity_tolerance: float = Field(
         0.005, gt=0.0, description="allowed deviation from the target porosity [1]"
     )
-    max_steps: int = Field(200_000, gt=0, description="cap on relaxation steps [1]")
+    max_steps: int = Field(
+        20_000, gt=0, description="cap on all genesis steps (growth + servo + relaxation) [1]"
+    )
+    initial_radius_factor: float = Field(
+        0.75,
+        gt=0.0,
+        lt=1.0,
+        description="sand discs are first placed without overlap at this fraction of their "
+        "radius, then grown [1]",
+    )
+    growth_steps: int = Field(3000, ge=1, description="steps over which radii grow to full [1]")
+    settle_steps: int = Field(
+        3000, ge=0, description="at most this many steps to settle after growth [1]"
+    )
+    servo_gain: float = Field(
+        0.3, gt=0.0, le=1.0, description="wall servo relaxation factor (fraction per step) [1]"
+    )
+    floater_max_growth: float = Field(
+        0.1,
+        ge=0.0,
+        le=0.5,
+        description="a floater grows by at most this fraction of its radius to touch [1]",
+    )
+    floater_rounds: int = Field(2, ge=0, description="rounds of floater growth + cycling [1]")
+    check_every: int = Field(
+        200, ge=1, description="steps between checks of the relaxation limits [1]"
+    )
     ke_ratio: float = Field(
         1.0e-4, gt=0.0, description="relaxed when kinetic/strain energy falls below this [1]"
     )

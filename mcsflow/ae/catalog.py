@@ -1,0 +1,109 @@
+"""The ``events`` catalog as an xarray Dataset (registry ``data_schemas/variables/events.toml``)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import xarray as xr
+
+from mcsflow import __version__
+from mcsflow.ae.magnitude import energy_magnitude, moment_magnitude, source_type_2d
+from mcsflow.ae.pipeline import EventResult
+from mcsflow.registry import apply_attrs
+
+SIGN_CONVENTION = (
+    "M_ij = sum over contacts of dF_i R_j; dF = change of the force the source disc exerts on "
+    "the other body (lower-indexed disc for a contact between two source discs) since just "
+    "before the contact joined the event; R = contact point - event centre; opening -> "
+    "positive trace"
+)
+RULE_TEXT = {
+    "shared_disc": "join an open event when sharing a source disc",
+    "contact": "join an open event when sharing a source disc or touching one of its source discs",
+    "distance": "join an open event when sharing or touching a source disc or lying within "
+    "cluster_radii * R_max (crack's larger source radius) of the event centre",
+}
+WINDOW_TEXT = {
+    "shear_wave": "crack duration t_d = 2 R_max / (0.5 V_s), steps = ceil(t_d / timestep)",
+    "steps": "crack duration window_steps steps",
+    "time": "crack duration window_time s, steps = ceil(window_time / timestep)",
+}
+
+
+def build_catalog(res: EventResult) -> xr.Dataset:
+    """One row per event, in time order, with registry attrs and the rules in the group attrs."""
+    c = res.inputs.cracks
+    cl = res.clustering
+    pe = res.per_event
+    ne = cl.start.shape[0]
+    members = pe["members"].astype(np.int64)
+    mptr = pe["member_ptr"]
+    count = np.diff(mptr)
+    first = members[mptr[:-1]] if ne else np.zeros(0, np.int64)
+    last = members[mptr[1:] - 1] if ne else np.zeros(0, np.int64)
+    mode = c["mode"].astype(np.int64)
+    n_t = np.bincount(cl.event, weights=(mode == 1), minlength=ne).astype(np.int64)
+    n_s = np.bincount(cl.event, weights=(mode == 2), minlength=ne).astype(np.int64)
+    dt = res.inputs.timestep
+    start_time = c["time"][first].astype(np.float64) if ne else np.zeros(0)
+    eig = pe["eig"]
+    src = np.array([source_type_2d(a, b) for a, b in eig], dtype=np.float64).reshape(ne)
+    if "bond_energy" in c:
+        energy = np.bincount(cl.event, weights=c["bond_energy"], minlength=ne).astype(np.float64)
+        energy_source = "sum of cracks.bond_energy (strain energy of the broken bonds)"
+    else:
+        energy = np.full(ne, np.nan)
+        energy_source = "unavailable: the cracks group has no bond_energy"
+    steps = (cl.end - cl.start + 1).astype(np.float64)
+    denom = np.maximum(pe["n_contacts"] * steps, 1.0)
+    ev = ("event",)
+    data = {
+        "start_step": (ev, cl.start.astype(np.int64)),
+        "end_step": (ev, cl.end.astype(np.int64)),
+        "start_time": (ev, start_time),
+        "peak_step": (ev, pe["peak_step"].astype(np.int64)),
+        "peak_time": (ev, start_time + (pe["peak_step"] - cl.start) * dt),
+        "x": (ev, pe["xc"].astype(np.float64)),
+        "y": (ev, pe["yc"].astype(np.float64)),
+        "first_crack": (ev, first.astype(np.int64)),
+        "last_crack": (ev, last.astype(np.int64)),
+        "n_cracks": (ev, count.astype(np.int64)),
+        "n_tensile": (ev, n_t),
+        "n_shear": (ev, n_s),
+        "m0": (ev, pe["m0"].astype(np.float64)),
+        "mw": (ev, moment_magnitude(pe["m0"])),
+        "mxx": (ev, pe["tensor"][:, 0].copy()),
+        "mxy": (ev, pe["tensor"][:, 1].copy()),
+        "myx": (ev, pe["tensor"][:, 2].copy()),
+        "myy": (ev, pe["tensor"][:, 3].copy()),
+        "m1": (ev, eig[:, 0].copy()),
+        "m2": (ev, eig[:, 1].copy()),
+        "source_type": (ev, src),
+        "antisym_ratio": (ev, pe["antisym"].astype(np.float64)),
+        "energy": (ev, energy),
+        "me": (ev, energy_magnitude(energy)),
+        "n_contacts": (ev, pe["n_contacts"].astype(np.int64)),
+        "held_fraction": (ev, pe["held"] / denom),
+        "member_start": (ev, mptr[:-1].astype(np.int64)),
+        "member_count": (ev, count.astype(np.int64)),
+        "member_crack": (("member",), members),
+    }
+    ds = xr.Dataset(data)
+    cfg = res.config
+    ds.attrs = {
+        "ae_config": json.dumps(cfg.model_dump(mode="json"), sort_keys=True),
+        "cluster_rule": f"{cfg.cluster}: {RULE_TEXT[cfg.cluster]}",
+        "window_rule": f"{cfg.window}: {WINDOW_TEXT[cfg.window]}",
+        "window_max": int(res.inputs.window_max),
+        "timestep": float(dt),
+        "n_cracks_used": int(c["step"].shape[0]),
+        "sign_convention": SIGN_CONVENTION,
+        "eigenvalues": "closed form of eqs 19-20 on the symmetric part (arccos clipped, "
+        "mean-shifted); M0 eq 18 maximum over the window; Mw eq 21 (2/3 log10 M0 - 6)",
+        "energy_source": energy_source,
+        "energy_magnitude": "Me = (log10 E - 4.8) / 1.5 (Gutenberg-Richter energy relation)",
+        "mcsflow_version": __version__,
+        "complete": True,
+    }
+    return apply_attrs(ds, "events")

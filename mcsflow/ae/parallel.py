@@ -1,0 +1,62 @@
+"""Running the AE tasks on Dask: a loopback LocalCluster by default, or an existing scheduler."""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
+from mcsflow.ae.pipeline import Mapper
+from mcsflow.errors import RunError
+
+#: the LocalCluster arguments measured safe here (loopback only, warnings-as-errors clean)
+LOCAL_CLUSTER_KW: dict[str, Any] = {
+    "threads_per_worker": 1,
+    "processes": True,
+    "host": "127.0.0.1",
+    "dashboard_address": "127.0.0.1:0",
+    "memory_limit": "4GiB",
+    "env": {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"},
+}
+
+
+@contextlib.contextmanager
+def dask_mapper(workers: int | None = None, scheduler: str | None = None) -> Iterator[Mapper]:
+    """Yield a :data:`~mcsflow.ae.pipeline.Mapper` that runs tasks on Dask workers.
+
+    ``scheduler``: address of a running scheduler (``tcp://host:port``); otherwise a
+    LocalCluster of ``workers`` processes (default: the number of cores) bound to 127.0.0.1.
+    Callers that start a cluster from a script need an ``if __name__ == "__main__":`` guard.
+    """
+    import os
+
+    from dask.distributed import Client, LocalCluster
+
+    logging.getLogger("distributed").setLevel(logging.ERROR)
+    cluster = None
+    try:
+        if scheduler:
+            client = Client(scheduler, timeout="10s")
+        else:
+            n = workers if workers is not None else (os.cpu_count() or 1)
+            cluster = LocalCluster(n_workers=n, silence_logs=logging.ERROR, **LOCAL_CLUSTER_KW)
+            client = Client(cluster)
+    except (OSError, TimeoutError) as err:
+        if cluster is not None:
+            cluster.close()
+        raise RunError(f"--scheduler {scheduler}: cannot connect to the Dask scheduler") from err
+
+    def mapper(fn: Callable[..., Any], items: Sequence[tuple[Any, ...]]) -> list[Any]:
+        if not items:
+            return []
+        columns = [list(col) for col in zip(*items, strict=True)]
+        futures = client.map(fn, *columns, pure=False)
+        return list(client.gather(futures))
+
+    try:
+        yield mapper
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

@@ -1,0 +1,328 @@
+"""The AE analysis stage: run store (``cracks``, ``ae_taps``) -> ``events`` catalog.
+
+Two parallel phases over independent pieces, each a module-level task that opens the store
+itself and returns small numpy arrays (so it runs the same in-process or on Dask workers):
+
+1. contact rings of the cracks (discs touching the source discs just before each break),
+   needed by the ``contact`` and ``distance`` clustering rules;
+2. moment tensors (eq 17) at every step of every event window, eigenvalues (eqs 19-20), M0
+   (eq 18) and the step of its maximum, for batches of whole events.
+
+Clustering itself (:mod:`mcsflow.ae.cluster`) is sequential in time and cheap.  Every event is
+computed from its own rows in a fixed order, so the catalog does not depend on how events are
+batched or how many workers run the batches.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from mcsflow.ae.cluster import Clustering, cluster_cracks
+from mcsflow.ae.store import open_group, read_rows
+from mcsflow.ae.tensor import accumulate_tensors, orient_and_key, peak_moments
+from mcsflow.ae.windows import check_window_max, crack_durations
+from mcsflow.config.ae import AEConfig
+from mcsflow.errors import InputFileError
+
+IntArray = npt.NDArray[np.int64]
+FloatArray = npt.NDArray[np.float64]
+
+CRACK_VARS = (
+    "step",
+    "time",
+    "x",
+    "y",
+    "disc_i",
+    "disc_j",
+    "mode",
+    "radius_i",
+    "radius_j",
+    "shear_wave_speed",
+    "tap_start",
+    "tap_count",
+)
+OPTIONAL_CRACK_VARS = ("bond_energy",)
+TAP_VARS = ("crack", "source", "other", "offset", "fx", "fy", "cx", "cy", "ref_fx", "ref_fy")
+RING_VARS = ("crack", "other", "offset")
+
+#: ``mapper(fn, items)`` runs ``fn(*item)`` for every item and returns the results in order
+Mapper = Callable[[Callable[..., Any], Sequence[tuple[Any, ...]]], list[Any]]
+
+
+def serial_map(fn: Callable[..., Any], items: Sequence[tuple[Any, ...]]) -> list[Any]:
+    """In-process :data:`Mapper`."""
+    return [fn(*it) for it in items]
+
+
+@dataclass(frozen=True, slots=True)
+class RunInputs:
+    """What the analysis needs from a store besides the taps themselves."""
+
+    path: str
+    cracks: dict[str, np.ndarray]
+    window_max: int
+    timestep: float
+    n_taps: int
+
+
+def load_inputs(path: str | os.PathLike[str]) -> RunInputs:
+    """Read the ``cracks`` table and the ``ae_taps`` attrs; one-line errors on a bad layout."""
+    cr = open_group(path, "cracks")
+    taps = open_group(path, "ae_taps")
+    for group, ds, names in (("cracks", cr, CRACK_VARS), ("ae_taps", taps, TAP_VARS)):
+        missing = [v for v in names if v not in ds.variables]
+        if missing:
+            raise InputFileError(f"{path}: group {group!r} lacks variable(s) {', '.join(missing)}")
+    for key in ("window_max", "timestep"):
+        if key not in taps.attrs:
+            raise InputFileError(f"{path}: ae_taps attrs lack {key!r}")
+    names = list(CRACK_VARS) + [v for v in OPTIONAL_CRACK_VARS if v in cr.variables]
+    cracks = {v: np.asarray(cr[v].values) for v in names}
+    n_taps = int(taps.sizes.get("tap", 0))
+    end = cracks["tap_start"] + cracks["tap_count"]
+    if end.size and (int(cracks["tap_start"].min()) < 0 or int(end.max()) > n_taps):
+        raise InputFileError(f"{path}: cracks.tap_start/tap_count point outside ae_taps")
+    return RunInputs(
+        path=str(path),
+        cracks=cracks,
+        window_max=int(taps.attrs["window_max"]),
+        timestep=float(taps.attrs["timestep"]),
+        n_taps=n_taps,
+    )
+
+
+def tap_ranges(tap_start: IntArray, tap_count: IntArray) -> list[tuple[int, int]]:
+    """Merged half-open row ranges of ``ae_taps`` covering the given cracks."""
+    a = np.asarray(tap_start, np.int64)
+    b = a + np.asarray(tap_count, np.int64)
+    order = np.argsort(a, kind="stable")
+    out: list[tuple[int, int]] = []
+    for lo, hi in zip(a[order].tolist(), b[order].tolist(), strict=True):
+        if hi <= lo:
+            continue
+        if out and lo <= out[-1][1]:
+            out[-1] = (out[-1][0], max(out[-1][1], hi))
+        else:
+            out.append((lo, hi))
+    return out
+
+
+# ----------------------------------------------------------------------------- phase 1: rings
+def task_rings(path: str, ranges: list[tuple[int, int]], crack_rows: IntArray) -> IntArray:
+    """(k, 2) array of (crack, other disc) at offset 0 for the given (sorted) crack rows."""
+    cols = read_rows(path, "ae_taps", list(RING_VARS), ranges)
+    crack = cols["crack"].astype(np.int64)
+    keep = (cols["offset"] == 0) & (cols["other"] >= 0) & _member(crack, crack_rows)
+    pairs = np.stack([crack[keep], cols["other"][keep].astype(np.int64)], axis=1)
+    return np.unique(pairs, axis=0) if pairs.size else pairs.reshape(0, 2)
+
+
+def _member(values: IntArray, sorted_set: IntArray) -> npt.NDArray[np.bool_]:
+    if sorted_set.size == 0:
+        return np.zeros(values.shape, dtype=bool)
+    pos = np.minimum(np.searchsorted(sorted_set, values), sorted_set.size - 1)
+    return sorted_set[pos] == values
+
+
+def contact_rings(inp: RunInputs, cfg: AEConfig, mapper: Mapper) -> tuple[IntArray, IntArray]:
+    """CSR (ptr (n_crack + 1,), disc) of the discs touching each crack's source discs."""
+    n = inp.cracks["step"].shape[0]
+    items = []
+    for lo in range(0, n, cfg.cracks_per_task):
+        rows = np.arange(lo, min(n, lo + cfg.cracks_per_task), dtype=np.int64)
+        ranges = tap_ranges(inp.cracks["tap_start"][rows], inp.cracks["tap_count"][rows])
+        items.append((inp.path, ranges, rows))
+    parts = mapper(task_rings, items)
+    pairs = np.concatenate(parts) if parts else np.zeros((0, 2), np.int64)
+    pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    np.add.at(ptr, pairs[:, 0] + 1, 1)
+    return np.cumsum(ptr), pairs[:, 1].copy()
+
+
+# --------------------------------------------------------------------------- phase 2: tensors
+def task_events(path: str, spec: dict[str, Any]) -> dict[str, np.ndarray]:
+    """Peak moment tensor of each event of one batch (eqs 17-20); see :mod:`mcsflow.ae.tensor`.
+
+    ``spec``: ``ranges`` (tap rows), ``crack_rows`` (sorted), per crack ``crack_event`` (local
+    event), ``crack_step``, ``crack_rank`` (time order); per event ``t0``, ``t1``, ``xc``,
+    ``yc`` and the CSR ``disc_ptr``/``disc`` of its source discs.
+    """
+    cols = read_rows(path, "ae_taps", list(TAP_VARS), spec["ranges"])
+    crack_rows: IntArray = spec["crack_rows"]
+    crack = cols["crack"].astype(np.int64)
+    keep = _member(crack, crack_rows)
+    local = np.searchsorted(crack_rows, crack[keep])
+    ev = spec["crack_event"][local]
+    t = spec["crack_step"][local] + cols["offset"][keep].astype(np.int64)
+    t0: IntArray = spec["t0"]
+    t1: IntArray = spec["t1"]
+    inwin = t <= t1[ev]
+    ev, t, local = ev[inwin], t[inwin], local[inwin]
+    sel = {k: cols[k][keep][inwin] for k in TAP_VARS if k not in ("crack", "offset")}
+    source = sel["source"].astype(np.int64)
+    other = sel["other"].astype(np.int64)
+    ne = t0.shape[0]
+    discs: IntArray = spec["disc"]
+    disc_ev = np.repeat(np.arange(ne, dtype=np.int64), np.diff(spec["disc_ptr"]))
+    ncode = int(max(other.max(initial=0), source.max(initial=0), discs.max(initial=0))) + 1
+    codes = np.sort(disc_ev * ncode + discs)
+    ka, kb, sigma = orient_and_key(ev, source, other, codes, ncode)
+    rank = spec["crack_rank"][local]
+    order = np.lexsort((sigma, rank, t, kb, ka, ev))
+    lengths = t1 - t0 + 1
+    ptr = np.zeros(ne + 1, dtype=np.int64)
+    np.cumsum(lengths, out=ptr[1:])
+    m = np.zeros((int(ptr[-1]), 4))
+    held = np.zeros(ne, dtype=np.int64)
+    ncontact = np.zeros(ne, dtype=np.int64)
+    f64 = {k: np.ascontiguousarray(sel[k][order], dtype=np.float64) for k in TAP_VARS[4:]}
+    accumulate_tensors(
+        np.ascontiguousarray(ev[order]),
+        np.ascontiguousarray(ka[order]),
+        np.ascontiguousarray(kb[order]),
+        np.ascontiguousarray(t[order]),
+        np.ascontiguousarray(sigma[order]),
+        f64["fx"],
+        f64["fy"],
+        f64["cx"],
+        f64["cy"],
+        f64["ref_fx"],
+        f64["ref_fy"],
+        t0,
+        t1,
+        spec["xc"],
+        spec["yc"],
+        ptr,
+        m,
+        held,
+        ncontact,
+    )
+    out = {
+        "peak_step": np.zeros(ne, dtype=np.int64),
+        "m0": np.zeros(ne),
+        "tensor": np.zeros((ne, 4)),
+        "eig": np.zeros((ne, 2)),
+        "antisym": np.zeros(ne),
+    }
+    peak_moments(m, ptr, t0, out["peak_step"], out["m0"], out["tensor"], out["eig"], out["antisym"])
+    out["held"] = held
+    out["n_contacts"] = ncontact
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class EventResult:
+    """Everything the catalog is built from (see :func:`mcsflow.ae.catalog.build_catalog`)."""
+
+    inputs: RunInputs
+    config: AEConfig
+    clustering: Clustering
+    durations: IntArray
+    per_event: dict[str, np.ndarray]
+
+
+def compute_events(
+    path: str | os.PathLike[str], cfg: AEConfig, mapper: Mapper = serial_map
+) -> EventResult:
+    """Cluster the cracks of a store and compute every event's peak moment tensor."""
+    inp = load_inputs(path)
+    c = inp.cracks
+    dur = crack_durations(cfg, c["radius_i"], c["radius_j"], c["shear_wave_speed"], inp.timestep)
+    check_window_max(cfg, dur, inp.window_max)
+    ring_ptr = ring = None
+    if cfg.cluster in ("contact", "distance"):
+        ring_ptr, ring = contact_rings(inp, cfg, mapper)
+    cl = cluster_cracks(
+        c["step"],
+        c["x"],
+        c["y"],
+        c["disc_i"],
+        c["disc_j"],
+        c["radius_i"],
+        c["radius_j"],
+        dur,
+        cfg.cluster,
+        cfg.cluster_radii,
+        ring_ptr,
+        ring,
+    )
+    n = c["step"].shape[0]
+    ne = cl.start.shape[0]
+    rank = np.empty(n, dtype=np.int64)
+    rank[np.lexsort((np.arange(n), c["step"]))] = np.arange(n)
+    cnt = np.bincount(cl.event, minlength=ne).astype(np.float64)
+    xc = np.bincount(cl.event, weights=c["x"], minlength=ne) / np.maximum(cnt, 1)
+    yc = np.bincount(cl.event, weights=c["y"], minlength=ne) / np.maximum(cnt, 1)
+    members = np.lexsort((rank, cl.event))  # cracks grouped by event, time order inside
+    mptr = np.zeros(ne + 1, dtype=np.int64)
+    np.cumsum(np.bincount(cl.event, minlength=ne), out=mptr[1:])
+    items = []
+    e = 0
+    while e < ne:
+        e_hi = e
+        while e_hi < ne and mptr[e_hi] - mptr[e] < cfg.cracks_per_task:
+            e_hi += 1
+        items.append((inp.path, _batch_spec(inp, cl, members, mptr, rank, xc, yc, e, e_hi)))
+        e = e_hi
+    parts = mapper(task_events, items)
+    per_event: dict[str, np.ndarray] = {}
+    if parts:
+        per_event = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    else:
+        per_event = {
+            "peak_step": np.zeros(0, np.int64),
+            "m0": np.zeros(0),
+            "tensor": np.zeros((0, 4)),
+            "eig": np.zeros((0, 2)),
+            "antisym": np.zeros(0),
+            "held": np.zeros(0, np.int64),
+            "n_contacts": np.zeros(0, np.int64),
+        }
+    per_event["xc"], per_event["yc"] = xc, yc
+    per_event["members"], per_event["member_ptr"] = members, mptr
+    return EventResult(inp, cfg, cl, dur, per_event)
+
+
+def _batch_spec(
+    inp: RunInputs,
+    cl: Clustering,
+    members: IntArray,
+    mptr: IntArray,
+    rank: IntArray,
+    xc: FloatArray,
+    yc: FloatArray,
+    e_lo: int,
+    e_hi: int,
+) -> dict[str, Any]:
+    c = inp.cracks
+    rows = members[mptr[e_lo] : mptr[e_hi]]
+    srt = np.argsort(rows)
+    rows_sorted = rows[srt]
+    local_ev = cl.event[rows_sorted] - e_lo
+    disc_lists = []
+    dptr = np.zeros(e_hi - e_lo + 1, dtype=np.int64)
+    for k, e in enumerate(range(e_lo, e_hi)):
+        r = members[mptr[e] : mptr[e + 1]]
+        d = np.unique(np.concatenate([c["disc_i"][r], c["disc_j"][r]]).astype(np.int64))
+        disc_lists.append(d)
+        dptr[k + 1] = dptr[k] + d.size
+    return {
+        "ranges": tap_ranges(c["tap_start"][rows_sorted], c["tap_count"][rows_sorted]),
+        "crack_rows": rows_sorted.astype(np.int64),
+        "crack_event": local_ev.astype(np.int64),
+        "crack_step": c["step"][rows_sorted].astype(np.int64),
+        "crack_rank": rank[rows_sorted],
+        "t0": cl.start[e_lo:e_hi].copy(),
+        "t1": cl.end[e_lo:e_hi].copy(),
+        "xc": xc[e_lo:e_hi].copy(),
+        "yc": yc[e_lo:e_hi].copy(),
+        "disc_ptr": dptr,
+        "disc": np.concatenate(disc_lists) if disc_lists else np.zeros(0, np.int64),
+    }

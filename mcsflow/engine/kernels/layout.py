@@ -1,0 +1,64 @@
+"""Array bundles (namedtuples, numba-typed) and index constants shared by the kernels.
+
+Kernels receive these bundles; every field is a contiguous numpy array. ``IV`` is the int64
+engine counter vector, ``FP`` the float64 parameter vector (indices below).
+"""
+
+from collections import namedtuple
+
+# int64 counters/state vector `iv`
+IV_STEP = 0  # steps completed
+IV_NPAIRS = 1  # disc-disc pairs in the neighbour list
+IV_NWC = 2  # disc-wall pairs in the neighbour list
+IV_NCRACK = 3  # crack rows in the crack buffer
+IV_NTAP = 4  # rows in the tap buffer
+IV_NACT = 5  # active tap entries
+IV_CRACKS_TOTAL = 6  # global crack counter (global id of the next crack)
+IV_STATUS = 7  # status of the last block
+IV_BAD_DISC = 8  # disc that went NaN/runaway
+IV_BAD_STEP = 9  # step at which it happened
+IV_REBUILDS = 10  # neighbour rebuilds so far
+IV_PHASE = 11  # 1: motion of step IV_STEP+1 done, forces pending
+IV_PARITY = 12  # row of the double-buffered history holding the current values
+IV_NEED = 13  # capacity asked for by a NEED_* status
+IV_TAPS_ON = 14  # 1: record AE taps
+IV_WMAX = 15  # W_max [steps]
+IV_SIZE = 16
+
+# float64 parameters `fp`
+FP_DT = 0
+FP_ALPHA = 1
+FP_SKIN = 2
+FP_GX = 3
+FP_GY = 4
+FP_VMAX = 5
+FP_SIZE = 6
+
+# status codes
+ST_OK = 0
+ST_BUFFERS_FULL = 1  # drain/grow crack+tap buffers, then continue (returned before a step)
+ST_NEED_PAIRS = 2  # grow the pair arrays to iv[IV_NEED], then continue
+ST_NEED_WALLC = 3  # grow the disc-wall arrays to iv[IV_NEED], then continue
+ST_NEED_TAPS = 4  # grow crack/active capacity (mid-step, redone exactly), then continue
+ST_RUNAWAY = 5  # NaN or velocity above vmax: iv[IV_BAD_DISC], iv[IV_BAD_STEP]
+
+NCHUNK = 64  # fixed work split (independent of the thread count: determinism)
+
+Discs = namedtuple(
+    "Discs", "x y th vx vy om r m inertia mat clump fx fy tq xref yref"
+)
+Clumps = namedtuple("Clumps", "x y th vx vy om m inertia ptr mem dx dy")
+Walls = namedtuple("Walls", "x0 y0 x1 y1 vx vy active xref yref")
+Pairs = namedtuple("Pairs", "ptr pi pj fs fx fy ti tj in_ptr in_idx")
+WallC = namedtuple("WallC", "ptr d w fs fx fy tq")
+Bonds = namedtuple(
+    "Bonds",
+    "i j cls rbar kn ks ten coh tanphi beta fn fs m state fx fy ti tj brk adj_ptr adj",
+)
+Taps = namedtuple(
+    "Taps",
+    "c_step c_bond c_i c_j c_mode c_x c_y c_fn c_fs c_m "
+    "t_crack t_source t_other t_offset t_fx t_fy t_cx t_cy t_rfx t_rfy "
+    "a_crack a_source a_other a_step0 a_rfx a_rfy",
+)
+Classes = namedtuple("Classes", "emod kratio fric")

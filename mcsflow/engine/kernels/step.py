@@ -1,0 +1,125 @@
+"""The fused step loop: one compiled call advances a block of steps.
+
+Order of work inside step s (PFC cycle: law of motion, then force-displacement):
+1. buffer high-water check (returns before any change), 2. discs and clumps move (forces of step
+s − 1, local damping), walls translate, NaN/runaway check, 3. neighbour rebuild when a disc or
+wall moved more than half the skin, 4. linear contacts, wall contacts, parallel bonds (parallel,
+history double-buffered), 5. cracks and AE tap entries (serial, rare), 6. per-disc gather,
+7. AE tap rows, 8. commit (flip the history row, step += 1).
+A block can stop early with a status (see ``layout``); the Python layer answers and calls again,
+and the result is identical to an uninterrupted run (every piece of state lives in the arrays).
+"""
+
+import numpy as np
+from numba import njit
+
+from mcsflow.engine.kernels import layout as L
+from mcsflow.engine.kernels.forces import bond_pass, gather, pair_pass, wall_pass
+from mcsflow.engine.kernels.motion import first_bad, move_clumps, move_discs, move_walls
+from mcsflow.engine.kernels.neighbours import needs_rebuild, rebuild
+from mcsflow.engine.kernels.taps import process_cracks, write_taps
+
+
+@njit(cache=True)
+def compute_forces(D, W, P, WC, B, K, iv, fp, dt_incr):
+    """Forces at the current positions with displacement increments over ``dt_incr`` (0: none).
+
+    Used once when a simulation starts; results of the history rows are not committed.
+    """
+    n = D.x.shape[0]
+    nb = B.i.shape[0]
+    p = iv[L.IV_PARITY]
+    chunk_breaks = np.zeros(L.NCHUNK, dtype=np.int64)
+    pair_pass(D, P, K, iv[L.IV_NPAIRS], dt_incr, p, L.NCHUNK)
+    wall_pass(D, W, WC, K, iv[L.IV_NWC], dt_incr, p, L.NCHUNK)
+    bond_pass(D, B, nb, dt_incr, p, L.NCHUNK, chunk_breaks)
+    for b in range(nb):
+        B.brk[b] = 0
+    gather(D, P, WC, B, n, L.NCHUNK)
+
+
+@njit(cache=True)
+def do_rebuild(D, W, P, WC, iv, fp):
+    """Rebuild the neighbour lists now; returns a status (OK or NEED_*)."""
+    n = D.x.shape[0]
+    rmax = 0.0
+    for i in range(n):
+        rmax = max(rmax, D.r[i])
+    need, which = rebuild(
+        D, W, P, WC, iv, n, fp[L.FP_SKIN], rmax, iv[L.IV_PARITY], iv[L.IV_NPAIRS], iv[L.IV_NWC]
+    )
+    if need > 0:
+        iv[L.IV_NEED] = need
+        return L.ST_NEED_PAIRS if which == 1 else L.ST_NEED_WALLC
+    return L.ST_OK
+
+
+@njit(cache=True)
+def run_block(D, C, W, P, WC, B, T, K, iv, fp, nsteps):
+    """Advance up to ``nsteps`` steps; returns the status and sets ``iv[IV_STATUS]``."""
+    n = D.x.shape[0]
+    nb = B.i.shape[0]
+    dt = fp[L.FP_DT]
+    alpha = fp[L.FP_ALPHA]
+    half_skin = 0.5 * fp[L.FP_SKIN]
+    bad = np.empty(L.NCHUNK, dtype=np.int64)
+    cbad = np.empty(C.x.shape[0], dtype=np.int64)
+    chunk_breaks = np.zeros(L.NCHUNK, dtype=np.int64)
+    cap_c = T.c_step.shape[0]
+    cap_a = T.a_crack.shape[0]
+    cap_t = T.t_crack.shape[0]
+    taps_on = iv[L.IV_TAPS_ON] == 1
+    done = 0
+    status = L.ST_OK
+    while done < nsteps:
+        step = iv[L.IV_STEP] + 1
+        if iv[L.IV_PHASE] == 0:
+            if nb > 0:
+                if cap_c - iv[L.IV_NCRACK] < cap_c // 2:
+                    status = L.ST_BUFFERS_FULL
+                    break
+                if taps_on and (
+                    cap_a - iv[L.IV_NACT] < cap_a // 2 or cap_t - iv[L.IV_NTAP] < cap_a
+                ):
+                    status = L.ST_BUFFERS_FULL
+                    break
+            move_discs(D, n, dt, alpha, fp[L.FP_GX], fp[L.FP_GY], fp[L.FP_VMAX], L.NCHUNK, bad)
+            b1 = first_bad(bad)
+            if C.x.shape[0] > 0:
+                move_clumps(D, C, dt, alpha, fp[L.FP_GX], fp[L.FP_GY], fp[L.FP_VMAX], cbad)
+                b2 = first_bad(cbad)
+                if b2 >= 0 and (b1 < 0 or b2 < b1):
+                    b1 = b2
+            if b1 >= 0:
+                iv[L.IV_BAD_DISC] = b1
+                iv[L.IV_BAD_STEP] = step
+                status = L.ST_RUNAWAY
+                break
+            move_walls(W, dt)
+            iv[L.IV_PHASE] = 1
+        if needs_rebuild(D, W, n, half_skin):
+            status = do_rebuild(D, W, P, WC, iv, fp)
+            if status != L.ST_OK:
+                break
+        p = iv[L.IV_PARITY]
+        pair_pass(D, P, K, iv[L.IV_NPAIRS], dt, p, L.NCHUNK)
+        wall_pass(D, W, WC, K, iv[L.IV_NWC], dt, p, L.NCHUNK)
+        nbrk = 0
+        if nb > 0:
+            bond_pass(D, B, nb, dt, p, L.NCHUNK, chunk_breaks)
+            for c in range(L.NCHUNK):
+                nbrk += chunk_breaks[c]
+        if nbrk > 0:
+            need = process_cracks(D, W, P, WC, B, T, iv, nb, L.NCHUNK, chunk_breaks, step, p)
+            if need > 0:
+                status = L.ST_NEED_TAPS
+                break
+        gather(D, P, WC, B, n, L.NCHUNK)
+        if taps_on:
+            write_taps(D, W, P, WC, B, T, iv, step)
+        iv[L.IV_PARITY] = 1 - p
+        iv[L.IV_STEP] = step
+        iv[L.IV_PHASE] = 0
+        done += 1
+    iv[L.IV_STATUS] = status
+    return status

@@ -1,0 +1,231 @@
+"""Crack events and AE taps (pfc-lpbm-and-ae.md §2, docs/store-layout.md `cracks`/`ae_taps`).
+
+When bonds break in a step the crack pass (serial, breaks are rare) writes one crack row per
+broken bond and opens one *active tap entry* per contact of each of the two source discs present
+just before the break (intact bonds, touching pairs, touching walls), with the force on the source
+disc at that moment as reference. Then, every step from the break step (offset 0) to W_max, each
+active entry writes one tap row: the current total force (linear + bond) on the source disc and
+the contact point. Entries expire after offset W_max.
+"""
+
+import math
+
+from numba import njit
+
+from mcsflow.engine.kernels.contact_wall import closest_on_segment
+
+
+@njit(cache=True)
+def contact_on(s, o, D, W, P, WC, B):
+    """Total force (fx, fy) [N] on disc s from its contact with o and the contact point (cx, cy).
+
+    ``o >= 0`` is a disc, ``o < 0`` the wall ``-1 - o``. A contact that is open gives zero force
+    (and the point between the surfaces).
+    """
+    if o >= 0:
+        lo = min(s, o)
+        hi = max(s, o)
+        fx = 0.0
+        fy = 0.0
+        for k in range(P.ptr[lo], P.ptr[lo + 1]):
+            if P.pj[k] == hi:
+                fx += P.fx[k]
+                fy += P.fy[k]
+                break
+        for a in range(B.adj_ptr[s], B.adj_ptr[s + 1]):
+            b = B.adj[a]
+            if B.state[b] == 3 and (B.i[b] == o or B.j[b] == o):
+                fx += B.fx[b]
+                fy += B.fy[b]
+        if s == lo:
+            fx = -fx
+            fy = -fy
+        dx = D.x[hi] - D.x[lo]
+        dy = D.y[hi] - D.y[lo]
+        d = math.sqrt(dx * dx + dy * dy)
+        g = d - D.r[lo] - D.r[hi]
+        a = (D.r[lo] + 0.5 * g) / d
+        return fx, fy, D.x[lo] + a * dx, D.y[lo] + a * dy
+    w = -1 - o
+    fx = 0.0
+    fy = 0.0
+    for k in range(WC.ptr[s], WC.ptr[s + 1]):
+        if WC.w[k] == w:
+            fx = WC.fx[k]
+            fy = WC.fy[k]
+            break
+    qx, qy = closest_on_segment(D.x[s], D.y[s], W.x0[w], W.y0[w], W.x1[w], W.y1[w])
+    dx = qx - D.x[s]
+    dy = qy - D.y[s]
+    dist = math.sqrt(dx * dx + dy * dy)
+    ov = D.r[s] - dist
+    a = (D.r[s] - 0.5 * ov) / dist if dist > 0.0 else 0.0
+    return fx, fy, D.x[s] + a * dx, D.y[s] + a * dy
+
+
+@njit(cache=True)
+def _contacts_of(s, D, W, P, WC, B, out, start, write):
+    """Enumerate the present contacts of disc s (others: disc ids, or -1 - wall)."""
+    cnt = 0
+    for a in range(B.adj_ptr[s], B.adj_ptr[s + 1]):
+        b = B.adj[a]
+        if B.state[b] == 3:
+            o = B.j[b] if B.i[b] == s else B.i[b]
+            if write:
+                out[start + cnt] = o
+            cnt += 1
+    for side in range(2):
+        if side == 0:
+            ka = P.ptr[s]
+            kb = P.ptr[s + 1]
+        else:
+            ka = P.in_ptr[s]
+            kb = P.in_ptr[s + 1]
+        for a in range(ka, kb):
+            k = a if side == 0 else P.in_idx[a]
+            o = P.pj[k] if side == 0 else P.pi[k]
+            dx = D.x[o] - D.x[s]
+            dy = D.y[o] - D.y[s]
+            rs = D.r[o] + D.r[s]
+            if dx * dx + dy * dy >= rs * rs:
+                continue
+            dup = False
+            for a2 in range(B.adj_ptr[s], B.adj_ptr[s + 1]):
+                b = B.adj[a2]
+                if B.state[b] == 3 and (B.i[b] == o or B.j[b] == o):
+                    dup = True
+            if dup:
+                continue
+            if write:
+                out[start + cnt] = o
+            cnt += 1
+    for k in range(WC.ptr[s], WC.ptr[s + 1]):
+        if WC.fx[k] != 0.0 or WC.fy[k] != 0.0:
+            if write:
+                out[start + cnt] = -1 - WC.w[k]
+            cnt += 1
+    return cnt
+
+
+@njit(cache=True)
+def process_cracks(D, W, P, WC, B, T, iv, nb, nchunk, chunk_breaks, step, p):
+    """Record the cracks of this step and open their tap entries; remove the broken bonds.
+
+    Returns 0, or the tap-entry capacity needed (> 0) when the crack or entry buffers are too
+    small (nothing modified then: the step's force part can be redone exactly).
+    """
+    taps_on = iv[14] == 1
+    q = 1 - p
+    ncr = 0
+    need = 0
+    for c in range(nchunk):
+        if chunk_breaks[c] == 0:
+            continue
+        for b in range(c * nb // nchunk, (c + 1) * nb // nchunk):
+            if B.brk[b] != 0:
+                ncr += 1
+                if taps_on:
+                    need += _contacts_of(B.i[b], D, W, P, WC, B, T.a_other, 0, False)
+                    need += _contacts_of(B.j[b], D, W, P, WC, B, T.a_other, 0, False)
+    cap_c = T.c_step.shape[0]
+    cap_a = T.a_crack.shape[0]
+    if iv[3] + ncr > cap_c or iv[5] + need > cap_a:
+        iv[13] = max(iv[3] + ncr, iv[5] + need)
+        return iv[13]
+    for c in range(nchunk):
+        if chunk_breaks[c] == 0:
+            continue
+        for b in range(c * nb // nchunk, (c + 1) * nb // nchunk):
+            if B.brk[b] == 0:
+                continue
+            i = B.i[b]
+            j = B.j[b]
+            r = iv[3]
+            gid = iv[6]
+            T.c_step[r] = step
+            T.c_bond[r] = b
+            T.c_i[r] = i
+            T.c_j[r] = j
+            T.c_mode[r] = B.brk[b]
+            dx = D.x[j] - D.x[i]
+            dy = D.y[j] - D.y[i]
+            d = math.sqrt(dx * dx + dy * dy)
+            a = (D.r[i] + 0.5 * (d - D.r[i] - D.r[j])) / d
+            T.c_x[r] = D.x[i] + a * dx
+            T.c_y[r] = D.y[i] + a * dy
+            T.c_fn[r] = B.fn[q, b]
+            T.c_fs[r] = B.fs[q, b]
+            T.c_m[r] = B.m[q, b]
+            iv[3] = r + 1
+            iv[6] = gid + 1
+            if taps_on:
+                for s in (i, j):
+                    e0 = iv[5]
+                    cnt = _contacts_of(s, D, W, P, WC, B, T.a_other, e0, True)
+                    for e in range(e0, e0 + cnt):
+                        fx, fy, _, _ = contact_on(s, T.a_other[e], D, W, P, WC, B)
+                        T.a_crack[e] = gid
+                        T.a_source[e] = s
+                        T.a_step0[e] = step
+                        T.a_rfx[e] = fx
+                        T.a_rfy[e] = fy
+                    iv[5] = e0 + cnt
+    # remove the broken bonds (force, moment and stiffness at once)
+    for c in range(nchunk):
+        if chunk_breaks[c] == 0:
+            continue
+        for b in range(c * nb // nchunk, (c + 1) * nb // nchunk):
+            if B.brk[b] != 0:
+                B.state[b] = B.brk[b]
+                B.brk[b] = 0
+                B.fn[q, b] = 0.0
+                B.fs[q, b] = 0.0
+                B.m[q, b] = 0.0
+                B.fx[b] = 0.0
+                B.fy[b] = 0.0
+                B.ti[b] = 0.0
+                B.tj[b] = 0.0
+    return 0
+
+
+@njit(cache=True)
+def _tap_rows(D, W, P, WC, B, T, nact, base, step):
+    for e in range(nact):
+        s = T.a_source[e]
+        o = T.a_other[e]
+        fx, fy, cx, cy = contact_on(s, o, D, W, P, WC, B)
+        r = base + e
+        T.t_crack[r] = T.a_crack[e]
+        T.t_source[r] = s
+        T.t_other[r] = o
+        T.t_offset[r] = step - T.a_step0[e]
+        T.t_fx[r] = fx
+        T.t_fy[r] = fy
+        T.t_cx[r] = cx
+        T.t_cy[r] = cy
+        T.t_rfx[r] = T.a_rfx[e]
+        T.t_rfy[r] = T.a_rfy[e]
+
+
+@njit(cache=True)
+def write_taps(D, W, P, WC, B, T, iv, step):
+    """One tap row per active entry at this step; drop entries that reached W_max."""
+    nact = iv[5]
+    if nact == 0:
+        return
+    base = iv[4]
+    _tap_rows(D, W, P, WC, B, T, nact, base, step)
+    iv[4] = base + nact
+    wmax = iv[15]
+    k = 0
+    for e in range(nact):
+        if step - T.a_step0[e] < wmax:
+            if k != e:
+                T.a_crack[k] = T.a_crack[e]
+                T.a_source[k] = T.a_source[e]
+                T.a_other[k] = T.a_other[e]
+                T.a_step0[k] = T.a_step0[e]
+                T.a_rfx[k] = T.a_rfx[e]
+                T.a_rfy[k] = T.a_rfy[e]
+            k += 1
+    iv[5] = k
