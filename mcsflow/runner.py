@@ -16,23 +16,29 @@ This module composes every layer, so only the CLI and workflows import it.
 
 from __future__ import annotations
 
-import math
+import contextlib
+import shutil
 import signal
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol
 
+import numba
 import numpy as np
 
 from mcsflow.config.study import Study
 from mcsflow.engine import Simulation
-from mcsflow.errors import ConfigError, InputFileError, RunError
+from mcsflow.errors import InputFileError, RunError
 from mcsflow.io import RunStore
+from mcsflow.loading.checks import check_ae_window, set_timestep
 from mcsflow.loading.rules import MonitoringPoints, StopRule
 from mcsflow.loading.uniaxial import Probe, UniaxialTest
-from mcsflow.materials import poisson_from_kratio, shear_wave_speed, table_from_config
+from mcsflow.materials import table_from_config
+
+if TYPE_CHECKING:
+    from mcsflow.specimen.build import Specimen
 
 # vessel wall ids as the specimen builder lays them (left, right, bottom, top)
 WALL_LEFT, WALL_RIGHT, WALL_BOTTOM, WALL_TOP = 0, 1, 2, 3
@@ -69,7 +75,29 @@ Progress = Callable[[Probe, float], None]
 """Called after every history sample with the probe and the steps/s of the last block."""
 
 
-def _snapshot_arrays(sim: Simulation) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+class Store(Protocol):
+    """What :class:`CompressionRun` needs of a store (:class:`mcsflow.io.RunStore`; the
+    benchmark hands in a null store to time the run without streaming)."""
+
+    @property
+    def history(self) -> Any: ...
+    @property
+    def cracks(self) -> Any: ...
+    @property
+    def ae_taps(self) -> Any: ...
+    def write_snapshot(self, point: str, **kwargs: Any) -> None: ...
+    def checkpoint(
+        self, step: int, engine_state: dict[str, np.ndarray], extra: dict[str, Any]
+    ) -> Any: ...
+    def close(self, *, complete: bool = False) -> None: ...
+
+
+def snapshot_arrays(sim: Simulation) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Disc and contact columns of a ``snapshots/<point>`` group (registry dtypes).
+
+    Contact forces are given on body ``i`` as the registry says: the engine reports disc-disc
+    forces on ``j`` (negated here) and disc-wall forces on the disc ``i`` (kept).
+    """
     s = sim.state
     discs = {
         "x": s.x.copy(),
@@ -82,53 +110,28 @@ def _snapshot_arrays(sim: Simulation) -> tuple[dict[str, np.ndarray], dict[str, 
         "omega": s.omega.copy(),
     }
     c = sim.contacts()
-    contacts = {k: np.asarray(v) for k, v in c.items()}
+    contacts = {k: np.asarray(v).copy() for k, v in c.items()}
+    pair = contacts["j"] >= 0
+    contacts["fx"][pair] *= -1.0
+    contacts["fy"][pair] *= -1.0
+    contacts["i"] = contacts["i"].astype(np.int64)
+    contacts["j"] = contacts["j"].astype(np.int64)
     contacts["bonded"] = contacts["bonded"].astype(np.int8)
     return discs, contacts
 
 
-def check_ae_window(study: Study, sim: Simulation) -> None:
-    """Refuse a W_max shorter than the longest AE crack window the analysis may ask for.
-
-    ``ae.window = "steps"``: W_max ≥ ``window_steps``. ``"shear_wave"``: W_max ≥ the duration
-    t_d = 2 R_max / (0.5 V_s) (eq 16) of a crack at the largest source (the larger of the
-    biggest sand disc and the biggest crystal, R_max of the calcite) in steps.
-    """
-    wmax = study.output.ae_window_max
-    if study.ae.window == "steps":
-        need = study.ae.window_steps
-    else:
-        table = table_from_config(study.materials, study.base_dir)
-        sources = (
-            ("sand_sand", study.sand.density),
-            ("calcite_calcite", study.calcite.density),
-        )
-        vs = min(
-            shear_wave_speed(table[c].emod, poisson_from_kratio(table[c].kratio), rho)
-            for c, rho in sources
-        )
-        r_max = max(float(np.max(sim.state.radius)), study.calcite.r_max)
-        need = math.ceil(2.0 * r_max / (0.5 * vs) / sim.dt)
-    if wmax < need:
-        raise ConfigError(
-            f"output.ae_window_max: {wmax} steps is shorter than the AE window rule needs "
-            f"({need} steps for ae.window = {study.ae.window!r}); raise it to at least {need}"
-        )
-
-
-def _set_timestep(study: Study, sim: Simulation) -> None:
-    """Time step after the bonds are in (their stiffness lowers the critical step)."""
-    eng = study.engine
-    crit = sim.critical_timestep()
-    if eng.timestep is not None:
-        if eng.timestep > crit:
-            raise ConfigError(
-                f"engine.timestep: {eng.timestep:.4g} s is above the critical step "
-                f"{crit:.4g} s of this specimen"
-            )
-        sim.dt = eng.timestep
-    else:
-        sim.dt = eng.safety_factor * crit
+@contextlib.contextmanager
+def numba_threads(threads: int) -> Iterator[None]:
+    """Run the block with ``threads`` numba threads (0: leave numba's setting)."""
+    if threads <= 0:
+        yield
+        return
+    old = numba.get_num_threads()
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    try:
+        yield
+    finally:
+        numba.set_num_threads(old)
 
 
 class CompressionRun:
@@ -137,7 +140,7 @@ class CompressionRun:
     def __init__(
         self,
         study: Study,
-        store: RunStore,
+        store: Store,
         sim: Simulation,
         test: UniaxialTest,
         *,
@@ -156,6 +159,8 @@ class CompressionRun:
         self.peak_snapshot: tuple[Any, ...] | None = None
         self.peak_written = -1
         self.interrupted = False
+        self.flush_seconds = out.live_flush_seconds
+        self._last_flush = time.monotonic()
 
     # -------------------------------------------------------------- persistence
     def _extra(self) -> dict[str, Any]:
@@ -185,7 +190,7 @@ class CompressionRun:
 
     def _snapshot(self, point: str, p: Probe, discs: Any = None, contacts: Any = None) -> None:
         if discs is None:
-            discs, contacts = _snapshot_arrays(self.sim)
+            discs, contacts = snapshot_arrays(self.sim)
         self.store.write_snapshot(
             point,
             discs=discs,
@@ -209,48 +214,37 @@ class CompressionRun:
         self._drain()
         self._write_peak()
         self.store.checkpoint(self.sim.step, self.sim.get_state(), extra=self._extra())
+        self._last_flush = time.monotonic()
+
+    def _live_flush(self) -> None:
+        """Make the history rows visible to live readers every ``live_flush_seconds``.
+
+        Only the store's commit moves; the rows (and so a resumed run) are the same."""
+        now = time.monotonic()
+        if now - self._last_flush >= self.flush_seconds:
+            self.store.history.flush(partial=True)
+            self._last_flush = now
 
     # ------------------------------------------------------------------- loop
     def run(self, progress: Progress | None = None) -> RunSummary:
-        """Advance until the stop rule fires; returns the summary (store closed complete)."""
+        """Advance until the stop rule fires; returns the summary (store closed complete).
+
+        SIGINT (Ctrl-C) is answered at the next history sample: checkpoint, close the store
+        resumable, raise :class:`KeyboardInterrupt`.
+        """
         t0 = time.perf_counter()
         sim = self.sim
         old = signal.getsignal(signal.SIGINT)
         signal.signal(signal.SIGINT, self._on_sigint)
         try:
-            reason = self.rule.reason
-            while reason is None:
-                tb = time.perf_counter()
-                n = self.every - sim.step % self.every
-                sim.run(n)
-                rate = n / max(time.perf_counter() - tb, 1e-9)
-                self._drain()
-                p = self.test.probe()
-                self.store.history.append(p.row())
-                for point in self.monitor.due(p.strain):
-                    self._snapshot(point, p)
-                before = self.rule.peak_step
-                reason = self.rule.update(p.step, p.strain, p.stress)
-                if self.rule.peak_step != before:
-                    self.peak_snapshot = (p, *_snapshot_arrays(sim))
-                if progress is not None:
-                    progress(p, rate)
-                if reason is None and sim.step % self.ckpt_every == 0:
-                    self.checkpoint()
-                if self.interrupted and reason is None:
-                    self.checkpoint()
-                    self.store.close(complete=False)
-                    raise KeyboardInterrupt
-            self._drain(final=True)
-            self._write_peak()
-            self._snapshot("final", self.test.probe())
-            self.store.close(complete=True)
+            with numba_threads(self.study.engine.threads):
+                reason = self._loop(progress)
         finally:
             signal.signal(signal.SIGINT, old)
         nt, ns = sim.crack_counts()
         return RunSummary(
-            peak_stress_Pa=self.rule.peak_stress,
-            peak_strain=self.rule.peak_strain,
+            peak_stress_Pa=float(self.rule.peak_stress),
+            peak_strain=float(self.rule.peak_strain),
             cracks=nt + ns,
             cracks_tensile=nt,
             cracks_shear=ns,
@@ -259,8 +253,85 @@ class CompressionRun:
             stopped_by=reason,
         )
 
+    def _loop(self, progress: Progress | None) -> str:
+        sim = self.sim
+        reason = self.rule.reason
+        while reason is None:
+            tb = time.perf_counter()
+            n = self.every - sim.step % self.every
+            sim.run(n)
+            rate = n / max(time.perf_counter() - tb, 1e-9)
+            self._drain()
+            p = self.test.probe()
+            self.store.history.append(p.row())
+            for point in self.monitor.due(p.strain):
+                self._snapshot(point, p)
+            before = self.rule.peak_step
+            reason = self.rule.update(p.step, p.strain, p.stress)
+            if self.rule.peak_step != before:
+                self.peak_snapshot = (p, *snapshot_arrays(sim))
+            if progress is not None:
+                progress(p, rate)
+            if reason is not None:
+                break
+            if sim.step % self.ckpt_every == 0 or self.interrupted:
+                self.checkpoint()
+            else:
+                self._live_flush()
+            if self.interrupted:
+                self.store.close(complete=False)
+                raise KeyboardInterrupt
+        self._drain(final=True)
+        self._write_peak()
+        self._snapshot("final", self.test.probe())
+        self.store.close(complete=True)
+        return reason
+
     def _on_sigint(self, signum: int, frame: Any) -> None:
         self.interrupted = True
+
+
+@dataclass(slots=True)
+class Prepared:
+    """A specimen turned into a simulation whose Δt and W_max passed the checks."""
+
+    specimen: Specimen
+    sim: Simulation
+    window_need: int
+
+
+def prepare(
+    study: Study,
+    *,
+    specimen: Path | None = None,
+    seed: int,
+    log: Callable[[str], None] = lambda s: None,
+) -> Prepared:
+    """Load or generate the specimen, build the simulation, set Δt and check W_max.
+
+    Raises :class:`ConfigError` (one line) for a time step above the critical step or a W_max
+    shorter than the AE window rule needs; nothing is written.
+    """
+    from mcsflow.specimen.build import build_simulation, build_specimen, load_specimen
+
+    with numba_threads(study.engine.threads):
+        if specimen is not None:
+            log(f"loading specimen {specimen}")
+            spec = load_specimen(specimen)
+        else:
+            log(f"generating the specimen (scale {study.geometry.scale:g}, seed {seed})")
+            spec = build_specimen(study, seed=seed)
+        sim = build_simulation(spec, study)
+        set_timestep(study.engine, sim)
+    table = table_from_config(study.materials, study.base_dir)
+    need = check_ae_window(study.output.ae_window_max, study.ae, sim, table)
+    return Prepared(spec, sim, need)
+
+
+def _uniaxial(study: Study, sim: Simulation) -> UniaxialTest:
+    return UniaxialTest(
+        sim, study.loading, bottom=WALL_BOTTOM, top=WALL_TOP, sides=(WALL_LEFT, WALL_RIGHT)
+    )
 
 
 def start_run(
@@ -272,21 +343,17 @@ def start_run(
     overwrite: bool = False,
     log: Callable[[str], None] = lambda s: None,
 ) -> CompressionRun:
-    """Build (or load) the specimen, validate the time step and AE window, create the store."""
-    from mcsflow.specimen.build import build_simulation, build_specimen, load_specimen
+    """Check the inputs, build (or load) the specimen, create the store, relax, checkpoint.
 
+    Every check (existing ``out``, time step, W_max) runs before the store is created. The
+    first checkpoint is taken right after the relaxation, so ``--resume`` works from then on;
+    a Ctrl-C before it removes the new store again (it holds nothing worth resuming).
+    """
     seed = study.study.seed if seed is None else seed
     if out.exists() and not overwrite:
         raise InputFileError(f"{out}: exists; use --resume to continue it or --overwrite")
-    if specimen is not None:
-        log(f"loading specimen {specimen}")
-        spec = load_specimen(specimen)
-    else:
-        log("generating the specimen")
-        spec = build_specimen(study, seed=seed)
-    sim = build_simulation(spec, study)
-    _set_timestep(study, sim)
-    check_ae_window(study, sim)
+    prep = prepare(study, specimen=specimen, seed=seed, log=log)
+    sim = prep.sim
     store = RunStore.create(
         out,
         config_json=study.to_json(),
@@ -295,15 +362,22 @@ def start_run(
         overwrite=overwrite,
         chunk_rows=study.output.chunk_rows,
     )
-    store.write_group("specimen", spec.to_dataset())
-    store.set_group_attrs("ae_taps", window_max=sim.window_max, timestep=sim.dt)
-    store.set_group_attrs("cracks", timestep=sim.dt)
-    test = UniaxialTest(
-        sim, study.loading, bottom=WALL_BOTTOM, top=WALL_TOP, sides=(WALL_LEFT, WALL_RIGHT)
-    )
-    log(f"relaxing {study.loading.relax_steps} steps without side walls (dt = {sim.dt:.3g} s)")
-    test.prepare()
-    return CompressionRun(study, store, sim, test, seed=seed)
+    try:
+        store.write_group("specimen", prep.specimen.to_dataset())
+        store.set_group_attrs("ae_taps", window_max=sim.window_max, timestep=sim.dt)
+        store.set_group_attrs("cracks", timestep=sim.dt)
+        test = _uniaxial(study, sim)
+        log(f"relaxing {study.loading.relax_steps} steps without side walls (dt = {sim.dt:.3g} s)")
+        with numba_threads(study.engine.threads):
+            test.prepare()
+        job = CompressionRun(study, store, sim, test, seed=seed)
+        job.checkpoint()
+    except BaseException:
+        with contextlib.suppress(Exception):
+            store.close()
+        shutil.rmtree(out, ignore_errors=True)
+        raise
+    return job
 
 
 def resume_run(
@@ -316,11 +390,8 @@ def resume_run(
         raise InputFileError(f"{out}: no checkpoint to resume from; start again with --overwrite")
     table = table_from_config(study.materials, study.base_dir)
     sim = Simulation.from_state(ck.state, table, threads=study.engine.threads)
-    test = UniaxialTest(
-        sim, study.loading, bottom=WALL_BOTTOM, top=WALL_TOP, sides=(WALL_LEFT, WALL_RIGHT)
-    )
     seed = int(study.study.seed)
-    run = CompressionRun(study, store, sim, test, seed=seed)
+    run = CompressionRun(study, store, sim, _uniaxial(study, sim), seed=seed)
     run.restore(ck.extra)
     log(f"resuming {out} at step {ck.step}")
     return run
@@ -340,9 +411,12 @@ def config_from_store(path: Path) -> Study:
 
 __all__ = [
     "CompressionRun",
+    "Prepared",
     "RunError",
     "RunSummary",
     "config_from_store",
+    "prepare",
     "resume_run",
+    "snapshot_arrays",
     "start_run",
 ]

@@ -17,7 +17,20 @@ LOCAL_CLUSTER_KW: dict[str, Any] = {
     "host": "127.0.0.1",
     "dashboard_address": "127.0.0.1:0",
     "memory_limit": "4GiB",
-    "env": {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"},
+    "env": {
+        "NUMBA_NUM_THREADS": "1",
+        "OMP_NUM_THREADS": "1",
+    },
+}
+
+#: set before the worker processes start (glibc reads these once): keep freed memory for reuse.
+#: distributed's default MALLOC_TRIM_THRESHOLD_=65536 hands every large temporary back to the OS,
+#: so each numpy allocation of a task page-faults afresh (measured 3-10x slower numpy here).
+PRE_SPAWN_ENV: dict[str, str] = {
+    "MALLOC_TRIM_THRESHOLD_": str(1 << 28),
+    "MALLOC_MMAP_THRESHOLD_": str(1 << 25),
+    "NUMBA_NUM_THREADS": "1",
+    "OMP_NUM_THREADS": "1",
 }
 
 
@@ -40,7 +53,10 @@ def dask_mapper(workers: int | None = None, scheduler: str | None = None) -> Ite
             client = Client(scheduler, timeout="10s")
         else:
             n = workers if workers is not None else (os.cpu_count() or 1)
-            cluster = LocalCluster(n_workers=n, silence_logs=logging.ERROR, **LOCAL_CLUSTER_KW)
+            import dask
+
+            with dask.config.set({"distributed.nanny.pre-spawn-environ": PRE_SPAWN_ENV}):
+                cluster = LocalCluster(n_workers=n, silence_logs=logging.ERROR, **LOCAL_CLUSTER_KW)
             client = Client(cluster)
     except (OSError, TimeoutError) as err:
         if cluster is not None:
@@ -50,8 +66,7 @@ def dask_mapper(workers: int | None = None, scheduler: str | None = None) -> Ite
     def mapper(fn: Callable[..., Any], items: Sequence[tuple[Any, ...]]) -> list[Any]:
         if not items:
             return []
-        columns = [list(col) for col in zip(*items, strict=True)]
-        futures = client.map(fn, *columns, pure=False)
+        futures = [client.submit(fn, *item, pure=False) for item in items]
         return list(client.gather(futures))
 
     try:

@@ -16,6 +16,9 @@ import numpy.typing as npt
 import xarray as xr
 import zarr
 
+from mcsflow import __version__
+from mcsflow.registry import apply_attrs
+
 FloatArray = npt.NDArray[np.float64]
 
 
@@ -157,20 +160,25 @@ def write_store(
     root = zarr.open_group(str(path), mode="w", zarr_format=3)
     root.attrs.update(
         {
-            "mcsflow_schema_version": 1,
+            "mcsflow_schema_version": "1",
+            "mcsflow_version": __version__,
             "config": json.dumps({"ae": ae or {}}),
+            "package_versions": json.dumps({"numpy": np.__version__, "zarr": zarr.__version__}),
+            "git_revision": "synthetic",
             "seed": 0,
             "complete": True,
-            "synthetic": True,
+            "created_utc": "1970-01-01T00:00:00Z",
         }
     )
     ncr = int(cracks["step"].shape[0])
     ds_c = xr.Dataset({k: (("crack",), v) for k, v in cracks.items()})
-    ds_c.attrs["committed_rows"] = ncr
+    ds_c = apply_attrs(ds_c, "cracks", strict=False)
+    ds_c.attrs.update({"committed_rows": ncr, "row_dim": "crack"})
     ntap = int(taps["crack"].shape[0])
     ds_t = xr.Dataset({k: (("tap",), v) for k, v in taps.items()})
     ds_t.attrs.update({"window_max": int(window_max), "timestep": float(timestep)})
-    ds_t.attrs["committed_rows"] = ntap
+    ds_t = apply_attrs(ds_t, "ae_taps", strict=False)
+    ds_t.attrs.update({"committed_rows": ntap, "row_dim": "tap"})
     enc_c = {k: {"chunks": (max(1, min(ncr, chunk)),)} for k in cracks}
     enc_t = {k: {"chunks": (max(1, min(ntap, chunk)),)} for k in taps}
     ds_c.to_zarr(

@@ -9,6 +9,9 @@ import typer
 
 from mcsflow.commands._common import cli_errors, fail, print_json
 
+#: Exit code after Ctrl-C (128 + SIGINT), as shells report it.
+EXIT_INTERRUPTED = 130
+
 
 def register(app: typer.Typer) -> None:
     """Add the `run` command to the CLI."""
@@ -35,24 +38,28 @@ def register(app: typer.Typer) -> None:
         log = _logger(as_json)
         if resume and overwrite:
             raise fail("--resume and --overwrite: give one of them")
-        if resume:
-            load_study(config)  # the file must still be valid; the stored config is used
-            study = config_from_store(out)
-            if threads is not None:
-                study = study.with_overrides(**{"engine.threads": threads})
-            job = resume_run(study, out, log=log)
-        else:
-            study = load_study(config)
-            changes: dict[str, object] = {}
-            if scale is not None:
-                changes["geometry.scale"] = scale
-            if seed is not None:
-                changes["study.seed"] = seed
-            if threads is not None:
-                changes["engine.threads"] = threads
-            if changes:
-                study = study.with_overrides(**changes)
-            job = start_run(study, out, specimen=specimen, overwrite=overwrite, log=log)
+        try:
+            if resume:
+                load_study(config)  # the file must still be valid; the stored config is used
+                study = config_from_store(out)
+                if threads is not None:
+                    study = study.with_overrides(**{"engine.threads": threads})
+                job = resume_run(study, out, log=log)
+            else:
+                study = load_study(config)
+                changes: dict[str, object] = {}
+                if scale is not None:
+                    changes["geometry.scale"] = scale
+                if seed is not None:
+                    changes["study.seed"] = seed
+                if threads is not None:
+                    changes["engine.threads"] = threads
+                if changes:
+                    study = study.with_overrides(**changes)
+                job = start_run(study, out, specimen=specimen, overwrite=overwrite, log=log)
+        except KeyboardInterrupt:
+            typer.echo("interrupted before loading started: no run store kept", err=True)
+            raise typer.Exit(EXIT_INTERRUPTED) from None
         try:
             with _progress(job, quiet=as_json) as progress:
                 summary = job.run(progress)
@@ -62,7 +69,7 @@ def register(app: typer.Typer) -> None:
                 f"`mcsflow run {config} --out {out} --resume`",
                 err=True,
             )
-            raise typer.Exit(130) from None
+            raise typer.Exit(EXIT_INTERRUPTED) from None
         if as_json:
             print_json(summary.as_dict())
         else:
@@ -90,6 +97,7 @@ class _progress:
     def __enter__(self):  # type: ignore[no-untyped-def]
         if self.quiet:
             return None
+        from rich.console import Console
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
         self.bar = Progress(
@@ -99,7 +107,7 @@ class _progress:
             TimeElapsedColumn(),
             transient=False,
             redirect_stdout=False,
-            console=None,
+            console=Console(stderr=True),
         )
         limit = self.job.study.loading.strain_limit
         self.bar.start()

@@ -17,6 +17,12 @@ class OutputConfig(Section):
     chunk_rows: int = Field(
         65_536, ge=16, description="rows per chunk of the appendable groups [1]"
     )
+    live_flush_seconds: float = Field(
+        5.0,
+        ge=0.0,
+        description="wall time between partial flushes of history for live readers [s] "
+        "(0: after every sample)",
+    )
     ae_window_max: int = Field(
         200,
         ge=1,

@@ -7,9 +7,26 @@ Public API (see ``docs/engine.md``):
 - :class:`Simulation` — owns the state, the neighbour list with contact history, bonds, AE taps;
   ``run(nsteps)`` advances whole blocks in one compiled call.
 - :func:`pairs_within` — disc pairs closer than a gap (cell list, O(N)), for specimen building.
+
+Threading: numba's ``workqueue`` layer is chosen unless ``NUMBA_THREADING_LAYER`` is set. On a
+shared 2-core machine the OpenMP layer's sleeping workers made every parallel region wait for a
+scheduler slice (2 threads 4-6x slower than 1 under load, measured); workqueue degrades
+gracefully. It must be chosen before the thread pool starts (first import of the kernels).
 """
 
-from mcsflow.engine.simulation import CRACK_COLUMNS, TAP_COLUMNS, Simulation, pairs_within
+import os
+
+import numba
+
+if "NUMBA_THREADING_LAYER" not in os.environ:
+    numba.config.THREADING_LAYER = "workqueue"
+
+from mcsflow.engine.simulation import (
+    CRACK_COLUMNS,
+    TAP_COLUMNS,
+    Simulation,
+    pairs_within,
+)
 from mcsflow.engine.state import (
     BOND_INTACT,
     BOND_NEVER,

@@ -178,3 +178,58 @@ def _check(sim: Simulation, nb: int, e0: float) -> None:
     work = 2.0 * f * V_PLATEN * sim.time
     if not math.isfinite(e) or e > 1.1 * (e0 + work) + 1e-12:
         raise RunError(f"bench engine: energy {e:.3g} J exceeds its bound {e0 + work:.3g} J")
+
+
+def taps_overhead(
+    n: int = 10_000,
+    steps: int = 500,
+    threads: int = 2,
+    packing: str | Path | None = None,
+    prerun: int = 1500,
+    window_max: int = 200,
+    repeats: int = 3,
+) -> dict[str, float]:
+    """Cost of the AE taps on a break-heavy run: the same state stepped with taps on and off.
+
+    Weak bonds (pb_ten ~ N(0.2, 0.05) MPa, pb_coh ~ N(0.3, 0.05) MPa) and platens at 0.5 m/s;
+    after ``prerun`` steps cracks form continuously; the state is checkpointed and ``steps``
+    steps are timed from it with and without taps (median of ``repeats``).
+    """
+    rng = np.random.default_rng(2024)
+    sim = build_workload(n if packing is None else None, packing, threads)
+    s = sim.state
+    k = s.n_bonds
+    s.bond_ten[:] = np.abs(rng.normal(0.2e6, 0.05e6, k))
+    s.bond_coh[:] = np.abs(rng.normal(0.3e6, 0.05e6, k))
+    s.wall_vy[:] = [-0.5, 0.5]
+    sim._iv[L_TAPS_WMAX] = window_max
+    sim.run(prerun)
+    sim.drain_cracks(final=False)
+    sim.drain_taps(final=False)
+    ck = sim.get_state()
+    table = sim.table
+    out: dict[str, float] = {}
+    for taps in (True, False):
+        times = []
+        for _ in range(repeats):
+            d = {key: v.copy() for key, v in ck.items()}
+            d["engine.iv"][L_TAPS_ON] = 1 if taps else 0
+            run = Simulation.from_state(d, table, threads=threads)
+            c0 = run.crack_counts()
+            t0 = time.perf_counter()
+            run.run(steps)
+            times.append(time.perf_counter() - t0)
+            c1 = run.crack_counts()
+            rows = run.drain_taps(final=True)["crack"].size
+        key = "taps" if taps else "no_taps"
+        out[f"{key}_s"] = float(np.median(times))
+        out[f"{key}_cracks"] = float(sum(c1) - sum(c0))
+        out[f"{key}_tap_rows"] = float(rows)
+    out["overhead"] = out["taps_s"] / out["no_taps_s"] - 1.0
+    out["n"] = float(s.n_discs)
+    out["steps"] = float(steps)
+    return out
+
+
+L_TAPS_ON = 14  # kernels.layout.IV_TAPS_ON
+L_TAPS_WMAX = 15  # kernels.layout.IV_WMAX

@@ -116,6 +116,8 @@ class Simulation:
     gravity: body acceleration (gx, gy) [m/s²].
     taps: record AE taps (cracks are always recorded).
     vmax: a disc faster than this [m/s] (or NaN) stops the run with :class:`RunError`.
+    crack_capacity, tap_capacity: initial rows of the kernel's crack and tap buffers (they grow
+    on demand; small values only make the Python layer collect more often).
     """
 
     def __init__(
@@ -132,6 +134,8 @@ class Simulation:
         gravity: tuple[float, float] = (0.0, 0.0),
         taps: bool = True,
         vmax: float = 1.0e3,
+        crack_capacity: int = 1024,
+        tap_capacity: int = 65536,
         _restore: dict[str, np.ndarray] | None = None,
     ) -> None:
         if not 0.0 <= damping < 1.0:
@@ -165,7 +169,7 @@ class Simulation:
         if _restore is not None:
             self._restore(_restore)
             return
-        self._alloc(n)
+        self._alloc(n, max(2, crack_capacity), max(8, tap_capacity))
         self._status(self._rebuild())
         if dt is None:
             dt = self.safety * self.critical_timestep()
@@ -174,7 +178,7 @@ class Simulation:
             compute_forces(*self._bundles_forces(), 0.0)
 
     # ------------------------------------------------------------------ allocation
-    def _alloc(self, n: int) -> None:
+    def _alloc(self, n: int, cap_c: int, cap_t: int) -> None:
         s = self.state
         cap_p = max(16, 4 * n)
         self._disc_f = {k: np.zeros(n) for k in ("fx", "fy", "tq")}
@@ -202,11 +206,11 @@ class Simulation:
         self._bond_out = {k: np.zeros(s.n_bonds) for k in ("fx", "fy", "ti", "tj")}
         self._bond_out["brk"] = np.zeros(s.n_bonds, dtype=np.int64)
         self._bond_adj()
-        self._taps = {k: np.zeros(1024, dtype=dt) for k, dt in _TAP_FIELDS.items()}
-        for k in [k for k in self._taps if k.startswith("a_")]:
-            self._taps[k] = np.zeros(4096, dtype=self._taps[k].dtype)
-        for k in [k for k in self._taps if k.startswith("t_")]:
-            self._taps[k] = np.zeros(65536, dtype=self._taps[k].dtype)
+        cap_a = max(4, cap_t // 16)
+        self._taps = {
+            k: np.zeros(cap_c if k[0] == "c" else cap_a if k[0] == "a" else cap_t, dtype=dt)
+            for k, dt in _TAP_FIELDS.items()
+        }
 
     def _bond_adj(self) -> None:
         s = self.state
@@ -218,7 +222,10 @@ class Simulation:
         ptr = np.zeros(n + 1, dtype=np.int64)
         np.cumsum(np.bincount(discs, minlength=n), out=ptr[1:])
         self._badj_ptr = ptr
-        self._badj = np.ascontiguousarray(ids[order])
+        # entry b: the disc is bond_i[b]; entry -1 - b: it is bond_j[b]
+        role_j = np.concatenate([np.zeros(nb, dtype=bool), np.ones(nb, dtype=bool)])
+        enc = np.where(role_j, -1 - ids, ids)
+        self._badj = np.ascontiguousarray(enc[order])
 
     # ------------------------------------------------------------------ bundles
     def _bundles(self) -> tuple[Any, ...]:
@@ -587,14 +594,43 @@ class Simulation:
             cnt = cnt + np.bincount(d, minlength=n)
         return cnt.astype(np.int64)
 
-    def kinetic_energy(self) -> float:
-        """Translational + rotational kinetic energy [J per m] (half-step velocities)."""
+    def kinetic_energy(self, *, synchronous: bool = False) -> float:
+        """Translational + rotational kinetic energy [J per m].
+
+        Default: from the stored half-step velocities v(t − Δt/2) (as PFC reports it).
+        ``synchronous=True``: from v(t) = v(t − Δt/2) + F(t) Δt / (2m), undamped (the
+        velocity-Verlet energy, for conservation checks).
+        """
         s = self.state
         free = s.clump < 0
-        e = 0.5 * np.sum(s.mass[free] * (s.vx[free] ** 2 + s.vy[free] ** 2))
-        e += 0.5 * np.sum(s.inertia[free] * s.omega[free] ** 2)
-        e += 0.5 * np.sum(s.clump_mass * (s.clump_vx**2 + s.clump_vy**2))
-        e += 0.5 * np.sum(s.clump_inertia * s.clump_omega**2)
+        vx, vy, om = s.vx[free], s.vy[free], s.omega[free]
+        cvx, cvy, com = s.clump_vx, s.clump_vy, s.clump_omega
+        if synchronous:
+            h = 0.5 * self.dt
+            f = self._disc_f
+            gx, gy = self._fp[L.FP_GX], self._fp[L.FP_GY]
+            vx = vx + h * (f["fx"][free] / s.mass[free] + gx)
+            vy = vy + h * (f["fy"][free] / s.mass[free] + gy)
+            om = om + h * f["tq"][free] / s.inertia[free]
+            if s.n_clumps:
+                c = s.clump
+                mem = c >= 0
+                nc = s.n_clumps
+                fx = np.bincount(c[mem], weights=f["fx"][mem], minlength=nc)
+                fy = np.bincount(c[mem], weights=f["fy"][mem], minlength=nc)
+                rx = s.x[mem] - s.clump_x[c[mem]]
+                ry = s.y[mem] - s.clump_y[c[mem]]
+                tq = np.bincount(
+                    c[mem],
+                    weights=f["tq"][mem] + rx * f["fy"][mem] - ry * f["fx"][mem],
+                    minlength=nc,
+                )
+                cvx = cvx + h * (fx / s.clump_mass + gx)
+                cvy = cvy + h * (fy / s.clump_mass + gy)
+                com = com + h * tq / s.clump_inertia
+        e = 0.5 * np.sum(s.mass[free] * (vx**2 + vy**2)) + 0.5 * np.sum(s.inertia[free] * om**2)
+        e += 0.5 * np.sum(s.clump_mass * (cvx**2 + cvy**2))
+        e += 0.5 * np.sum(s.clump_inertia * com**2)
         return float(e)
 
     def strain_energy(self) -> float:
@@ -790,9 +826,7 @@ class Simulation:
             "ref_fy": t["t_rfy"][order].copy(),
         }
         counts = np.bincount(taps["crack"] - gid0, minlength=done)[:done].astype(np.int64)
-        starts = self._tap_rows_out + np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(
-            np.int64
-        )
+        starts = self._tap_rows_out + np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
         self._tap_rows_out += int(counts.sum())
         s = self.state
         bond = t["c_bond"][:done].copy()

@@ -213,8 +213,11 @@ class DemState:
             else _f()
         )
         self.clump_x, self.clump_y = cx.astype(np.float64), cy.astype(np.float64)
-        self.clump_theta, self.clump_vx, self.clump_vy, self.clump_omega = _f(nc), _f(nc), _f(nc), _f(
-            nc
+        self.clump_theta, self.clump_vx, self.clump_vy, self.clump_omega = (
+            _f(nc),
+            _f(nc),
+            _f(nc),
+            _f(nc),
         )
         self.clump_mass, self.clump_inertia = cm.astype(np.float64), ci.astype(np.float64)
         self.clump_ptr, self.clump_members = ptr, order.astype(np.int64)

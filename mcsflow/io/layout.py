@@ -26,7 +26,14 @@ CHECKPOINT_GROUP: Final = "_checkpoint"
 COMMITTED: Final = "committed_rows"
 
 #: Groups whose JSON Schema is generated from the registry by ``python -m mcsflow.io.schemas``.
-GENERATED_SCHEMAS: Final[tuple[str, ...]] = ("history", "cracks", "ae_taps", "snapshots", "run")
+GENERATED_SCHEMAS: Final[tuple[str, ...]] = (
+    "history",
+    "cracks",
+    "ae_taps",
+    "snapshots",
+    "run",
+    "analysis",
+)
 
 
 def is_hidden(name: str) -> bool:

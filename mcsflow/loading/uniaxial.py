@@ -5,14 +5,18 @@ top and bottom platens (walls) move toward each other at ``platen_speed`` each; 
 
 Probes (per unit thickness t):
 - axial stress σ = ½ (|F_top,y| + |F_bottom,y|) / (w t) [Pa], compression positive, with w the
-  current specimen width from the disc extremes (max(x + R) − min(x − R));
+  current specimen width from the disc extremes (max(x + R) − min(x − R)) over the discs that
+  belong to the specimen body (:func:`specimen_width`);
 - axial strain ε = (g0 − g) / g0 [1], g the platen gap, g0 its value when loading starts;
 - lateral strain ε_l = (w − w0) / w0 [1], expansion positive.
 
 Default speed: 0.05 m/s per platen, the value of the PFC studies of 50 × 100 mm specimens (strain
-rate 1 /s at full scale). The test is quasi-static when the loading time to the peak (ε_p / rate,
-a few ms) is long against the time a P wave needs to cross the specimen (H / V_p ≈ 0.1 m / 1 km/s
-= 0.1 ms); ``tests/loading`` checks that halving the speed moves σ_p, E and ε_p by < 3 %.
+rate 2 v / H = 1 /s at full scale, 10 /s at ``--scale 0.1``). The test is quasi-static when the
+loading time to the peak, t_p = ε_p H / (2 v), is long against the time a P wave needs to cross the
+specimen, H / V_p: their ratio ε_p V_p / (2 v) does not depend on the specimen size and is about
+0.0035 × 2 km/s / 0.1 m/s ≈ 70 crossings at the default speed.
+``tests/run/test_quasi_static.py`` (slow) measures how much halving the speed moves σ_p, E₅₀
+and ε_p.
 """
 
 from __future__ import annotations
@@ -50,10 +54,32 @@ class Probe:
         }
 
 
-def specimen_width(sim: Simulation) -> float:
-    """Width of the specimen from the disc extremes, max(x + R) − min(x − R) [m]."""
+def specimen_body(sim: Simulation) -> np.ndarray:
+    """Mask (n,) of the discs that belong to the specimen body: touching or bonded to something
+    (a disc or a platen), and every member of a crystal that has such a member.
+
+    With free sides and no gravity a disc knocked loose keeps flying; counted in the extremes it
+    would inflate the width (and deflate the stress) without bound.
+    """
     s = sim.state
-    return float(np.max(s.x + s.radius) - np.min(s.x - s.radius))
+    body = sim.contact_counts(walls=True) > 0
+    members = s.clump >= 0
+    if np.any(members):
+        nc = int(s.clump_mass.shape[0])
+        hit = np.bincount(s.clump[members], weights=body[members], minlength=nc) > 0
+        body[members] = hit[s.clump[members]]
+    return body
+
+
+def specimen_width(sim: Simulation) -> float:
+    """Width of the specimen from the disc extremes, max(x + R) − min(x − R) [m], over the
+    discs of :func:`specimen_body` (all discs if none touches anything)."""
+    s = sim.state
+    body = specimen_body(sim)
+    if not np.any(body):
+        body = np.ones(s.n_discs, dtype=bool)
+    x, r = s.x[body], s.radius[body]
+    return float(np.max(x + r) - np.min(x - r))
 
 
 class UniaxialTest:

@@ -47,9 +47,7 @@ class Bonds:
         return {k: int(c[n]) for n, k in enumerate(CLASS_KEYS)}
 
 
-def bond_pairs(
-    x: F64, y: F64, r: F64, clump: I64, gap_ratio: float
-) -> tuple[I64, I64, F64]:
+def bond_pairs(x: F64, y: F64, r: F64, clump: I64, gap_ratio: float) -> tuple[I64, I64, F64]:
     """Disc pairs (i < j, sorted) with gap < gap_ratio · min(R_i, R_j), not in one clump.
 
     Cell list, O(n). Returns (i, j, gap [m]).

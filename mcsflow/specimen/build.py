@@ -4,7 +4,8 @@
 study and seed → identical specimen) and returns a :class:`Specimen`; ``Specimen.to_dataset()``
 gives the ``specimen`` group (registry attrs), ``load_specimen(path)`` reads it back from a store,
 and ``build_simulation(spec, study)`` turns it into a running engine model with the bonds.
-Disc order: sand discs first (sorted by decreasing radius), then calcite seeds grouped by crystal.
+Disc order: sand discs first (Morton order of their positions), then calcite seeds grouped by
+crystal.
 """
 
 from __future__ import annotations
@@ -175,8 +176,9 @@ class Specimen:
             material=a("material").astype(np.int8),
             clump=a("clump").astype(np.int64),
             contacts=a("contacts").astype(np.int64),
-            walls=np.array([float(ds[k]) for k in ("wall_left", "wall_right", "wall_bottom",
-                                                     "wall_top")]),  # fmt: skip
+            walls=np.array(
+                [float(ds[k]) for k in ("wall_left", "wall_right", "wall_bottom", "wall_top")]
+            ),
             crystal=crystal,
             vertex_x=a("vertex_x"),
             vertex_y=a("vertex_y"),
@@ -263,7 +265,9 @@ def build_specimen(
         raise ConfigError("composition: no porosity left after calcite filling")
 
     # sand radii from the PSD: Σ π R² = (1 − n_2d) A_box
-    sand_psd = psd.load_psd(None if study.sand.psd == "default" else study.resolve_path(study.sand.psd))
+    sand_psd = psd.load_psd(
+        None if study.sand.psd == "default" else study.resolve_path(study.sand.psd)
+    )
     sand_area = comp.sand_solid_fraction * width * height
     psd.check_box(sand_psd, width, height, sand_area)
     r_sand = psd.sample_radii(sand_psd, sand_area, rng)
@@ -290,6 +294,11 @@ def build_specimen(
     f = study.packing.initial_radius_factor
     seed_r = np.full(cs.seed_x.size, r_seed)
     sx, sy = placement.place_discs(r_sand * f, cs.seed_x, cs.seed_y, seed_r, width, height, rng)
+    # Morton order of the sand discs: neighbours close in memory (cache-friendly kernels)
+    from mcsflow.engine import spatial_order
+
+    order = spatial_order(sx, sy, 2.0 * float(np.median(r_sand)))
+    sx, sy, r_sand = sx[order], sy[order], r_sand[order]
     timings["placement"] = time.perf_counter() - t
 
     # packing on the genesis DEM

@@ -130,8 +130,8 @@ class SeedLattice:
     @staticmethod
     def for_box(r: float, width: float, height: float) -> SeedLattice:
         """The largest lattice of seeds of radius ``r`` [m] inside width × height [m]."""
-        nx = int(math.floor((width - 3.0 * r) / (2.0 * r))) + 1
-        ny = int(math.floor((height - 2.0 * r) / (math.sqrt(3.0) * r))) + 1
+        nx = math.floor((width - 3.0 * r) / (2.0 * r)) + 1
+        ny = math.floor((height - 2.0 * r) / (math.sqrt(3.0) * r)) + 1
         if nx < 1 or ny < 1:
             raise ConfigError("calcite: seed discs do not fit in the box")
         return SeedLattice(r=r, nx=nx, ny=ny)
@@ -201,15 +201,15 @@ def assign_seeds_kernel(
             x1 = max(x1, vx[p, k])
             y0 = min(y0, vy[p, k])
             y1 = max(y1, vy[p, k])
-        j0 = max(0, int(math.ceil((y0 - r) / h)))
-        j1 = min(ny - 1, int(math.floor((y1 - r) / h)))
+        j0 = max(0, int(np.ceil((y0 - r) / h)))
+        j1 = min(ny - 1, int(np.floor((y1 - r) / h)))
         got = 0
         clash = False
         for j in range(j0, j1 + 1):
             y = r + h * j
             off = r * (1.0 + (j % 2))
-            i0 = max(0, int(math.ceil((x0 - off) / (2.0 * r))))
-            i1 = min(nx - 1, int(math.floor((x1 - off) / (2.0 * r))))
+            i0 = max(0, int(np.ceil((x0 - off) / (2.0 * r))))
+            i1 = min(nx - 1, int(np.floor((x1 - off) / (2.0 * r))))
             for i in range(i0, i1 + 1):
                 x = off + 2.0 * r * i
                 if _inside(x, y, vx[p], vy[p], n):
@@ -282,7 +282,7 @@ def generate_crystals(
     """
     lat = SeedLattice.for_box(seed_radius, width, height)
     seed_area = math.pi * seed_radius**2
-    target = int(round(calcite_fraction * width * height / seed_area))
+    target = round(calcite_fraction * width * height / seed_area)
     if target <= 0:
         raise ConfigError("composition: calcite fraction gives no calcite seed in this box")
     # hex lattice density π/(2√3) = 0.9069: polygons must cover target / 0.9069 of the box
@@ -291,9 +291,8 @@ def generate_crystals(
             f"composition: calcite fraction {calcite_fraction:.3g} cannot be packed as "
             "non-overlapping crystals (needs more than half of the seed lattice)"
         )
-    tol = max(3, int(round(stop_tolerance * target)))
+    tol = max(3, round(stop_tolerance * target))
     owner = np.full(lat.size, -1, dtype=np.int32)
-    vmax = p.n_vertices + p.n_vertices_std
     # a polygon fits in a circle of radius R_out <= R_max (1 + γ) √2 (ellipse): bound its seeds
     r_cap = p.r_max * (1.0 + p.gamma) * math.sqrt(2.0) + 2.0 * seed_radius
     buf = np.empty(int(math.pi * r_cap**2 / (2.0 * math.sqrt(3.0) * seed_radius**2)) + 64, np.int64)

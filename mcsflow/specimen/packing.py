@@ -50,7 +50,7 @@ class PackingParams:
     floater_max_growth: float = 0.1
     floater_rounds: int = 2
     check_every: int = 200
-    skin_ratio: float = 0.3
+    skin_ratio: float = 1.0
     timestep_factor: float = 0.3
 
 

@@ -54,59 +54,69 @@ def _cell_sort(x: F64, y: F64, x0: float, y0: float, cell: float, ncx: int, ncy:
 
 
 @njit(parallel=True, cache=True)
+def _nlist_pass(  # type: ignore[no-untyped-def]
+    x, y, r, clump, skin, rmax, cid, start, order, ncx, ncy, cell, cap, buf, cnt
+):
+    """One pass over an adaptive cell stencil: disc i looks ceil((r_i + r_max + skin) / cell)
+    cells around its own; up to ``cap`` neighbours go to ``buf[i]``, their number to ``cnt``."""
+    n = x.size
+    for i in prange(n):
+        c = cid[i]
+        cx, cy = c % ncx, c // ncx
+        reach = r[i] + rmax + skin
+        kk = int(np.ceil(reach / cell))
+        k = 0
+        for gy in range(max(cy - kk, 0), min(cy + kk + 1, ncy)):
+            for gx in range(max(cx - kk, 0), min(cx + kk + 1, ncx)):
+                g = gy * ncx + gx
+                for q in range(start[g], start[g + 1]):
+                    j = order[q]
+                    if j == i or (clump[i] >= 0 and clump[i] == clump[j]):
+                        continue
+                    dx, dy = x[j] - x[i], y[j] - y[i]
+                    s = r[i] + r[j] + skin
+                    if dx * dx + dy * dy < s * s:
+                        if k < cap:
+                            buf[i, k] = j
+                        k += 1
+        cnt[i] = k
+
+
+@njit(cache=True)
 def neighbour_list(  # type: ignore[no-untyped-def]
     x: F64, y: F64, r: F64, clump: I64, skin: float, x0: float, y0: float, x1: float, y1: float
 ):
     """Full CSR list: for each disc i, discs j != i (not in i's clump) with gap < skin.
 
-    Returns (ptr (n+1,), idx). Two passes (count, fill) over a sorted cell list; deterministic.
+    Returns (ptr (n+1,), idx). Cells of size 2 r_median + skin; the order of each disc's
+    neighbours depends only on the positions (cells visited in a fixed order, discs in a cell
+    by index), so force sums are deterministic for any thread count. O(n).
     """
     n = x.size
-    rmax = r.max() if n else 0.0
-    cell = 2.0 * rmax + skin
+    if n == 0:
+        return np.zeros(1, np.int64), np.zeros(0, np.int64)
+    rmax = r.max()
+    cell = 2.0 * np.median(r) + skin
     ncx = max(1, int((x1 - x0) / cell))
     ncy = max(1, int((y1 - y0) / cell))
     cell = max((x1 - x0) / ncx, (y1 - y0) / ncy)
     cid, start, order = _cell_sort(x, y, x0, y0, cell, ncx, ncy)
-    cnt = np.zeros(n, np.int64)
-    for i in prange(n):
-        c = cid[i]
-        cx, cy = c % ncx, c // ncx
-        k = 0
-        for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
-            for gx in range(max(cx - 1, 0), min(cx + 2, ncx)):
-                g = gy * ncx + gx
-                for q in range(start[g], start[g + 1]):
-                    j = order[q]
-                    if j == i or (clump[i] >= 0 and clump[i] == clump[j]):
-                        continue
-                    dx, dy = x[j] - x[i], y[j] - y[i]
-                    s = r[i] + r[j] + skin
-                    if dx * dx + dy * dy < s * s:
-                        k += 1
-        cnt[i] = k
+    cap = 24
+    while True:
+        buf = np.empty((n, cap), np.int64)
+        cnt = np.zeros(n, np.int64)
+        _nlist_pass(x, y, r, clump, skin, rmax, cid, start, order, ncx, ncy, cell, cap, buf, cnt)
+        need = cnt.max()
+        if need <= cap:
+            break
+        cap = need
     ptr = np.zeros(n + 1, np.int64)
     for i in range(n):
         ptr[i + 1] = ptr[i] + cnt[i]
     idx = np.empty(ptr[n], np.int64)
-    for i in prange(n):
-        c = cid[i]
-        cx, cy = c % ncx, c // ncx
-        k = ptr[i]
-        for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
-            for gx in range(max(cx - 1, 0), min(cx + 2, ncx)):
-                g = gy * ncx + gx
-                for q in range(start[g], start[g + 1]):
-                    j = order[q]
-                    if j == i or (clump[i] >= 0 and clump[i] == clump[j]):
-                        continue
-                    dx, dy = x[j] - x[i], y[j] - y[i]
-                    s = r[i] + r[j] + skin
-                    if dx * dx + dy * dy < s * s:
-                        idx[k] = j
-                        k += 1
-        # sort this disc's neighbours by id (deterministic order of the force sum)
-        idx[ptr[i] : ptr[i + 1]] = np.sort(idx[ptr[i] : ptr[i + 1]])
+    for i in range(n):
+        for t in range(cnt[i]):
+            idx[ptr[i] + t] = buf[i, t]
     return ptr, idx
 
 

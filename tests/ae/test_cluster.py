@@ -11,7 +11,8 @@ from mcsflow.ae.cluster import cluster_cracks
 from mcsflow.ae.run import analyse_run
 from mcsflow.ae.synthetic import StoreBuilder
 from mcsflow.config.ae import AEConfig
-from tests.ae._stores import contact
+
+from ._stores import contact
 
 
 def _run(

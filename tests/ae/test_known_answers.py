@@ -11,7 +11,8 @@ from mcsflow.ae.run import analyse_run
 from mcsflow.ae.synthetic import StoreBuilder
 from mcsflow.config.ae import AEConfig
 from mcsflow.errors import InputFileError
-from tests.ae._stores import contact, single_crack_store
+
+from ._stores import contact, single_crack_store
 
 STEPS = AEConfig(window="steps", window_steps=20, cluster="shared_disc")
 
@@ -144,3 +145,10 @@ def test_shared_contact_counted_once_with_first_reference(tmp_path: Path) -> Non
     # disc 2), so 5 of the 5 contacts x 16 steps are held
     assert float(e.held_fraction) == pytest.approx(5 / (5 * 16), rel=1e-12)
     assert list(ev.member_crack.values) == [0, 1]
+
+
+def test_store_without_cracks_gives_an_empty_catalog(tmp_path: Path) -> None:
+    StoreBuilder(window_max=10).write(tmp_path / "e.zarr")
+    ev = analyse_run(tmp_path / "e.zarr", AEConfig(), workers=0)
+    assert ev.sizes["event"] == 0 and ev.sizes["member"] == 0
+    assert ev.attrs["n_cracks_used"] == 0

@@ -95,6 +95,11 @@ def test_cli_writes_and_replaces_the_events_group(store: Path) -> None:
     assert json.loads(ev2.attrs["ae_config"])["cluster"] == "shared_disc"
     assert ev2.sizes["event"] >= ev.sizes["event"]
     assert not [p for p in store.parent.iterdir() if p.name.startswith(f".{store.name}.")]
+    # the store layer's validator accepts the written group (other groups: synthetic inputs)
+    from mcsflow.io import validate_store
+
+    problems = validate_store(store, strict=False)
+    assert not [msg for msg in problems if msg.startswith("events")], problems
 
 
 @pytest.mark.parametrize(
@@ -114,3 +119,17 @@ def test_cli_errors_are_one_line(store: Path, args: list[str], needle: str) -> N
     assert r.exit_code == 2
     assert r.stdout == ""
     assert len(r.stderr.strip().splitlines()) == 1 and needle in r.stderr
+
+
+@pytest.mark.slow
+def test_existing_scheduler_address(store: Path) -> None:
+    """``--scheduler ADDR`` runs on a cluster someone else started (loopback here)."""
+    from dask.distributed import LocalCluster
+
+    from mcsflow.ae.parallel import LOCAL_CLUSTER_KW
+
+    cfg = AEConfig(cracks_per_task=80)
+    ref = analyse_run(store, cfg, workers=0, write=False)
+    with LocalCluster(n_workers=2, **LOCAL_CLUSTER_KW) as cluster:
+        got = analyse_run(store, cfg, scheduler=cluster.scheduler_address, write=False)
+    xr.testing.assert_identical(ref, got)

@@ -48,7 +48,11 @@ def bonded_specimen(
     i, j = sim.candidate_pairs(gap=0.25 * R)
     k = i.shape[0]
     sim.install_bonds(
-        i, j, rng.uniform(0.5, 1.0, k), rng.normal(ten, 0.2 * ten, k), rng.normal(coh, 0.2 * coh, k),
+        i,
+        j,
+        rng.uniform(0.5, 1.0, k),
+        rng.normal(ten, 0.2 * ten, k),
+        rng.normal(coh, 0.2 * coh, k),
         phi=10.0,
     )
     sim.dt = 0.8 * sim.critical_timestep()

@@ -35,7 +35,7 @@ def test_undamped_bonded_lattice_conserves_energy_and_momentum(table: MaterialTa
     energies = []
     for _ in range(1000):
         sim.run(10)
-        energies.append(sim.kinetic_energy() + sim.strain_energy())
+        energies.append(sim.kinetic_energy(synchronous=True) + sim.strain_energy())
     e = np.array(energies)
     e_start, e_end = e[:100].mean(), e[-100:].mean()
     assert abs(e_end - e_start) / e_start < 1e-4

@@ -13,8 +13,15 @@ from numba import njit
 
 @njit(cache=True, inline="always")
 def pbond_update(
-    fn: float, fs: float, m: float, kn: float, ks: float, rbar: float,
-    ddn: float, dds: float, dth: float,
+    fn: float,
+    fs: float,
+    m: float,
+    kn: float,
+    ks: float,
+    rbar: float,
+    ddn: float,
+    dds: float,
+    dth: float,
 ):
     """Incremental force/moment update; returns (F̄_n, F̄_s, M̄) in N, N, N m."""
     area = 2.0 * rbar
@@ -24,7 +31,13 @@ def pbond_update(
 
 @njit(cache=True, inline="always")
 def pbond_mode(
-    fn: float, fs: float, m: float, rbar: float, ten: float, coh: float, tanphi: float,
+    fn: float,
+    fs: float,
+    m: float,
+    rbar: float,
+    ten: float,
+    coh: float,
+    tanphi: float,
     beta: float,
 ) -> int:
     """Failure check: 0 intact, 1 tension, 2 shear (capped Mohr-Coulomb strength)."""

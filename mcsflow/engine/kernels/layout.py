@@ -44,9 +44,7 @@ ST_RUNAWAY = 5  # NaN or velocity above vmax: iv[IV_BAD_DISC], iv[IV_BAD_STEP]
 
 NCHUNK = 64  # fixed work split (independent of the thread count: determinism)
 
-Discs = namedtuple(
-    "Discs", "x y th vx vy om r m inertia mat clump fx fy tq xref yref"
-)
+Discs = namedtuple("Discs", "x y th vx vy om r m inertia mat clump fx fy tq xref yref")
 Clumps = namedtuple("Clumps", "x y th vx vy om m inertia ptr mem dx dy")
 Walls = namedtuple("Walls", "x0 y0 x1 y1 vx vy active xref yref")
 Pairs = namedtuple("Pairs", "ptr pi pj fs fx fy ti tj in_ptr in_idx")

@@ -8,8 +8,9 @@ rigid body and place their members back (x_d = X + R(θ) d, v_d = V + ω × (x_d
 
 import math
 
-
 from numba import njit, prange
+
+from mcsflow.engine.kernels.forces import _sum_disc
 
 
 @njit(cache=True, inline="always")
@@ -29,8 +30,12 @@ def _bad(vx: float, vy: float, om: float, vmax: float) -> bool:
 
 
 @njit(cache=True, parallel=True)
-def move_discs(D, n, dt, alpha, gx, gy, vmax, nchunk, bad):
-    """Advance free discs (clump < 0) one step; ``bad[c]`` = first runaway disc of chunk c or -1."""
+def move_discs(D, P, WC, B, n, dt, alpha, gx, gy, vmax, nchunk, bad, disp):
+    """Gather the forces of the last step per disc, then advance the free discs (clump < 0).
+
+    ``bad[c]`` = first runaway disc of chunk c or -1; ``disp[c]`` = largest squared
+    displacement since the last neighbour rebuild in chunk c [m²].
+    """
     d_x = D.x
     d_y = D.y
     d_th = D.th
@@ -43,34 +48,72 @@ def move_discs(D, n, dt, alpha, gx, gy, vmax, nchunk, bad):
     d_fx = D.fx
     d_fy = D.fy
     d_tq = D.tq
+    d_xref = D.xref
+    d_yref = D.yref
+    p_ptr = P.ptr
+    p_fx = P.fx
+    p_fy = P.fy
+    p_ti = P.ti
+    p_tj = P.tj
+    p_in_ptr = P.in_ptr
+    p_in_idx = P.in_idx
+    wc_ptr = WC.ptr
+    wc_fx = WC.fx
+    wc_fy = WC.fy
+    wc_tq = WC.tq
+    b_fx = B.fx
+    b_fy = B.fy
+    b_ti = B.ti
+    b_tj = B.tj
+    b_adj_ptr = B.adj_ptr
+    b_adj = B.adj
     for c in prange(nchunk):
         lo = c * n // nchunk
         hi = (c + 1) * n // nchunk
         b = -1
+        dmax = 0.0
         for i in range(lo, hi):
+            fxc, fyc, tqc = _sum_disc(i, p_ptr, p_fx, p_fy, p_ti, p_in_ptr, p_in_idx, p_tj,
+                                      b_adj_ptr, b_adj, b_fx, b_fy, b_ti, b_tj, wc_ptr, wc_fx,
+                                      wc_fy, wc_tq)  # fmt: skip
+            d_fx[i] = fxc
+            d_fy[i] = fyc
+            d_tq[i] = tqc
             if d_clump[i] >= 0:
                 continue
             m = d_m[i]
-            fx = _damp(d_fx[i] + m * gx, d_vx[i], alpha)
-            fy = _damp(d_fy[i] + m * gy, d_vy[i], alpha)
-            tq = _damp(d_tq[i], d_om[i], alpha)
+            fx = _damp(fxc + m * gx, d_vx[i], alpha)
+            fy = _damp(fyc + m * gy, d_vy[i], alpha)
+            tq = _damp(tqc, d_om[i], alpha)
             vx = d_vx[i] + fx / m * dt
             vy = d_vy[i] + fy / m * dt
             om = d_om[i] + tq / d_inertia[i] * dt
             d_vx[i] = vx
             d_vy[i] = vy
             d_om[i] = om
-            d_x[i] += vx * dt
-            d_y[i] += vy * dt
+            x = d_x[i] + vx * dt
+            y = d_y[i] + vy * dt
+            d_x[i] = x
+            d_y[i] = y
             d_th[i] += om * dt
+            ex = x - d_xref[i]
+            ey = y - d_yref[i]
+            dmax = max(dmax, ex * ex + ey * ey)
             if b < 0 and _bad(vx, vy, om, vmax):
                 b = i
         bad[c] = b
+        disp[c] = dmax
 
 
 @njit(cache=True, parallel=True)
-def move_clumps(D, C, dt, alpha, gx, gy, vmax, bad):
-    """Advance rigid clumps one step and place their members; ``bad[k]`` member disc or -1."""
+def move_clumps(D, C, dt, alpha, gx, gy, vmax, bad, disp):
+    """Advance rigid clumps one step and place their members; ``bad[k]`` member disc or -1.
+
+    Reads the member forces gathered by :func:`move_discs`; ``disp[k]`` is the largest squared
+    member displacement since the last rebuild [m²].
+    """
+    d_xref = D.xref
+    d_yref = D.yref
     d_x = D.x
     d_y = D.y
     d_th = D.th
@@ -122,12 +165,16 @@ def move_clumps(D, C, dt, alpha, gx, gy, vmax, bad):
         cs = math.cos(th)
         sn = math.sin(th)
         b = -1
+        dmax = 0.0
         for q in range(c_ptr[k], c_ptr[k + 1]):
             d = c_mem[q]
             rx = cs * c_dx[q] - sn * c_dy[q]
             ry = sn * c_dx[q] + cs * c_dy[q]
             d_x[d] = X + rx
             d_y[d] = Y + ry
+            ex = d_x[d] - d_xref[d]
+            ey = d_y[d] - d_yref[d]
+            dmax = max(dmax, ex * ex + ey * ey)
             d_vx[d] = vx - om * ry
             d_vy[d] = vy + om * rx
             d_om[d] = om
@@ -135,6 +182,7 @@ def move_clumps(D, C, dt, alpha, gx, gy, vmax, bad):
             if b < 0 and _bad(d_vx[d], d_vy[d], om, vmax):
                 b = d
         bad[k] = b
+        disp[k] = dmax
 
 
 @njit(cache=True)
@@ -155,5 +203,3 @@ def first_bad(bad):
         if bad[c] >= 0 and (out < 0 or bad[c] < out):
             out = bad[c]
     return out
-
-

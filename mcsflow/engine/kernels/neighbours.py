@@ -265,3 +265,14 @@ def needs_rebuild(D, W, n, half_skin):
         if dx * dx + dy * dy > h2:
             return True
     return False
+
+
+@njit(cache=True)
+def walls_moved(W, h2):
+    """True when a wall moved more than √h2 [m] since the last rebuild."""
+    for w in range(W.x0.shape[0]):
+        dx = W.x0[w] - W.xref[w]
+        dy = W.y0[w] - W.yref[w]
+        if dx * dx + dy * dy > h2:
+            return True
+    return False

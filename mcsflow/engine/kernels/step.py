@@ -1,11 +1,12 @@
 """The fused step loop: one compiled call advances a block of steps.
 
 Order of work inside step s (PFC cycle: law of motion, then force-displacement):
-1. buffer high-water check (returns before any change), 2. discs and clumps move (forces of step
-s − 1, local damping), walls translate, NaN/runaway check, 3. neighbour rebuild when a disc or
-wall moved more than half the skin, 4. linear contacts, wall contacts, parallel bonds (parallel,
-history double-buffered), 5. cracks and AE tap entries (serial, rare), 6. per-disc gather,
-7. AE tap rows, 8. commit (flip the history row, step += 1).
+1. buffer high-water check (returns before any change), 2. per-disc gather of the forces of
+step s − 1 fused with the motion of discs and clumps (local damping), walls translate,
+NaN/runaway check, 3. neighbour rebuild when a disc or wall moved more than half the skin,
+4. linear contacts, wall contacts and parallel bonds in one parallel pass (history
+double-buffered), 5. cracks and AE tap entries (serial, rare), 6. AE tap rows,
+7. commit (flip the history row, step += 1).
 A block can stop early with a status (see ``layout``); the Python layer answers and calls again,
 and the result is identical to an uninterrupted run (every piece of state lives in the arrays).
 """
@@ -14,9 +15,9 @@ import numpy as np
 from numba import njit
 
 from mcsflow.engine.kernels import layout as L
-from mcsflow.engine.kernels.forces import bond_pass, gather, pair_pass, wall_pass
+from mcsflow.engine.kernels.forces import bond_pass, force_pass, gather, pair_pass, wall_pass
 from mcsflow.engine.kernels.motion import first_bad, move_clumps, move_discs, move_walls
-from mcsflow.engine.kernels.neighbours import needs_rebuild, rebuild
+from mcsflow.engine.kernels.neighbours import needs_rebuild, rebuild, walls_moved
 from mcsflow.engine.kernels.taps import process_cracks, write_taps
 
 
@@ -63,7 +64,11 @@ def run_block(D, C, W, P, WC, B, T, K, iv, fp, nsteps):
     alpha = fp[L.FP_ALPHA]
     half_skin = 0.5 * fp[L.FP_SKIN]
     bad = np.empty(L.NCHUNK, dtype=np.int64)
+    disp = np.zeros(L.NCHUNK, dtype=np.float64)
     cbad = np.empty(C.x.shape[0], dtype=np.int64)
+    cdisp = np.zeros(C.x.shape[0], dtype=np.float64)
+    h2 = half_skin * half_skin
+    rebuild_due = False
     chunk_breaks = np.zeros(L.NCHUNK, dtype=np.int64)
     cap_c = T.c_step.shape[0]
     cap_a = T.a_crack.shape[0]
@@ -83,10 +88,29 @@ def run_block(D, C, W, P, WC, B, T, K, iv, fp, nsteps):
                 ):
                     status = L.ST_BUFFERS_FULL
                     break
-            move_discs(D, n, dt, alpha, fp[L.FP_GX], fp[L.FP_GY], fp[L.FP_VMAX], L.NCHUNK, bad)
+            move_discs(
+                D,
+                P,
+                WC,
+                B,
+                n,
+                dt,
+                alpha,
+                fp[L.FP_GX],
+                fp[L.FP_GY],
+                fp[L.FP_VMAX],
+                L.NCHUNK,
+                bad,
+                disp,
+            )
             b1 = first_bad(bad)
+            dmax = 0.0
+            for c in range(L.NCHUNK):
+                dmax = max(dmax, disp[c])
             if C.x.shape[0] > 0:
-                move_clumps(D, C, dt, alpha, fp[L.FP_GX], fp[L.FP_GY], fp[L.FP_VMAX], cbad)
+                move_clumps(D, C, dt, alpha, fp[L.FP_GX], fp[L.FP_GY], fp[L.FP_VMAX], cbad, cdisp)
+                for c in range(C.x.shape[0]):
+                    dmax = max(dmax, cdisp[c])
                 b2 = first_bad(cbad)
                 if b2 >= 0 and (b1 < 0 or b2 < b1):
                     b1 = b2
@@ -97,29 +121,35 @@ def run_block(D, C, W, P, WC, B, T, K, iv, fp, nsteps):
                 break
             move_walls(W, dt)
             iv[L.IV_PHASE] = 1
-        if needs_rebuild(D, W, n, half_skin):
+            rebuild_due = dmax > h2 or walls_moved(W, h2)
+        elif not rebuild_due:
+            # resumed mid-step (phase 1): check the displacements again
+            rebuild_due = needs_rebuild(D, W, n, half_skin)
+        if rebuild_due:
             status = do_rebuild(D, W, P, WC, iv, fp)
             if status != L.ST_OK:
                 break
+            rebuild_due = False
         p = iv[L.IV_PARITY]
-        pair_pass(D, P, K, iv[L.IV_NPAIRS], dt, p, L.NCHUNK)
-        wall_pass(D, W, WC, K, iv[L.IV_NWC], dt, p, L.NCHUNK)
+        force_pass(
+            D, W, P, WC, B, K, iv[L.IV_NPAIRS], iv[L.IV_NWC], nb, dt, p, L.NCHUNK, chunk_breaks
+        )
         nbrk = 0
-        if nb > 0:
-            bond_pass(D, B, nb, dt, p, L.NCHUNK, chunk_breaks)
-            for c in range(L.NCHUNK):
-                nbrk += chunk_breaks[c]
+        for c in range(L.NCHUNK):
+            nbrk += chunk_breaks[c]
         if nbrk > 0:
             need = process_cracks(D, W, P, WC, B, T, iv, nb, L.NCHUNK, chunk_breaks, step, p)
             if need > 0:
                 status = L.ST_NEED_TAPS
                 break
-        gather(D, P, WC, B, n, L.NCHUNK)
         if taps_on:
             write_taps(D, W, P, WC, B, T, iv, step)
         iv[L.IV_PARITY] = 1 - p
         iv[L.IV_STEP] = step
         iv[L.IV_PHASE] = 0
         done += 1
+    # forces of the last completed step on every disc (for diagnostics; the next step's
+    # motion pass gathers them again, identically)
+    gather(D, P, WC, B, n, L.NCHUNK)
     iv[L.IV_STATUS] = status
     return status

@@ -15,7 +15,7 @@ from numba import njit
 from mcsflow.engine.kernels.contact_wall import closest_on_segment
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def contact_on(s, o, D, W, P, WC, B):
     """Total force (fx, fy) [N] on disc s from its contact with o and the contact point (cx, cy).
 
@@ -34,6 +34,8 @@ def contact_on(s, o, D, W, P, WC, B):
                 break
         for a in range(B.adj_ptr[s], B.adj_ptr[s + 1]):
             b = B.adj[a]
+            if b < 0:
+                b = -1 - b
             if B.state[b] == 3 and (B.i[b] == o or B.j[b] == o):
                 fx += B.fx[b]
                 fy += B.fy[b]
@@ -63,12 +65,14 @@ def contact_on(s, o, D, W, P, WC, B):
     return fx, fy, D.x[s] + a * dx, D.y[s] + a * dy
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _contacts_of(s, D, W, P, WC, B, out, start, write):
     """Enumerate the present contacts of disc s (others: disc ids, or -1 - wall)."""
     cnt = 0
     for a in range(B.adj_ptr[s], B.adj_ptr[s + 1]):
         b = B.adj[a]
+        if b < 0:
+            b = -1 - b
         if B.state[b] == 3:
             o = B.j[b] if B.i[b] == s else B.i[b]
             if write:
@@ -92,6 +96,8 @@ def _contacts_of(s, D, W, P, WC, B, out, start, write):
             dup = False
             for a2 in range(B.adj_ptr[s], B.adj_ptr[s + 1]):
                 b = B.adj[a2]
+                if b < 0:
+                    b = -1 - b
                 if B.state[b] == 3 and (B.i[b] == o or B.j[b] == o):
                     dup = True
             if dup:

@@ -1,0 +1,99 @@
+"""Checks a run must pass before its store is created: time step and AE tap window.
+
+- time step: a fixed ``engine.timestep`` must not exceed the critical step of the bonded
+  specimen (its bonds stiffen the discs, so it is checked after they are installed);
+- W_max: the AE taps are recorded for ``output.ae_window_max`` steps after each crack; the
+  longest crack window the analysis will ask for (``[ae]`` rule, pfc-lpbm-and-ae.md §2) must fit:
+  ``steps``: ``window_steps``; ``time``: ceil(``window_time`` / Δt); ``shear_wave``: the largest
+  t_d = 2 R_max / (0.5 V_s) (eq 16) over the installed bonds, in steps (R_max the larger source
+  radius, a crystal member counting with its crystal's equivalent radius; V_s of the slower
+  source material), converted as :func:`mcsflow.ae.windows.crack_durations` does.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from mcsflow.config.ae import AEConfig
+from mcsflow.config.engine import EngineConfig
+from mcsflow.engine import Simulation
+from mcsflow.errors import ConfigError
+from mcsflow.materials import Material, MaterialTable, poisson_from_kratio, shear_wave_speed
+
+F64 = npt.NDArray[np.float64]
+
+#: Table-2 class whose E* and κ* set the shear-wave speed of each material (eq 16).
+_WAVE_CLASS = {int(Material.SAND): 0, int(Material.CALCITE): 2}
+
+
+def set_timestep(eng: EngineConfig, sim: Simulation) -> float:
+    """Set Δt [s] of ``sim``: ``engine.timestep`` if given (refused above the critical step),
+    else ``safety_factor`` × the critical step. Returns Δt."""
+    crit = sim.critical_timestep()
+    if eng.timestep is not None:
+        if eng.timestep > crit:
+            raise ConfigError(
+                f"engine.timestep: {eng.timestep:.4g} s is above the critical step "
+                f"{crit:.4g} s of this specimen; lower it or leave it unset "
+                f"(default {eng.safety_factor} x critical)"
+            )
+        sim.dt = eng.timestep
+    else:
+        sim.dt = eng.safety_factor * crit
+    return sim.dt
+
+
+def source_radii(sim: Simulation) -> F64:
+    """Radius each disc counts with as an AE source (n,) [m]: its own, or for a crystal member
+    the crystal's equivalent radius √(m_clump / (ρ π)) (as the engine's ``cracks.radius_*``)."""
+    s = sim.state
+    r = s.radius.astype(np.float64).copy()
+    m = s.clump >= 0
+    if np.any(m):
+        r[m] = np.sqrt(s.clump_mass[s.clump[m]] / (s.density[m] * math.pi))
+    return r
+
+
+def wave_speeds(sim: Simulation, table: MaterialTable) -> F64:
+    """Shear-wave speed V_s of each disc's material (n,) [m/s] (eq 16, Table 2 E* and κ*)."""
+    s = sim.state
+    out = np.empty(s.n_discs)
+    for mat, cls in _WAVE_CLASS.items():
+        sel = s.material == mat
+        if np.any(sel):
+            row = table[cls]
+            nu = poisson_from_kratio(row.kratio)
+            out[sel] = [shear_wave_speed(row.emod, nu, float(rho)) for rho in s.density[sel]]
+    return out
+
+
+def required_window_steps(ae: AEConfig, sim: Simulation, table: MaterialTable) -> int:
+    """The longest crack window [steps] the ``[ae]`` rule can ask for on this specimen."""
+    if ae.window == "steps":
+        return int(ae.window_steps)
+    dt = sim.dt
+    if ae.window == "time":
+        return math.ceil(ae.window_time / dt * (1.0 - 1e-9))
+    s = sim.state
+    if s.n_bonds == 0:
+        return 0
+    r = source_radii(sim)
+    vs = wave_speeds(sim, table)
+    i, j = s.bond_i, s.bond_j
+    td = 2.0 * np.maximum(r[i], r[j]) / (0.5 * np.minimum(vs[i], vs[j]))
+    return int(np.ceil(np.max(td) / dt * (1.0 - 1e-9)))
+
+
+def check_ae_window(window_max: int, ae: AEConfig, sim: Simulation, table: MaterialTable) -> int:
+    """Refuse a W_max shorter than the AE window rule needs; returns the need [steps]."""
+    need = required_window_steps(ae, sim, table)
+    if window_max < need:
+        raise ConfigError(
+            f"output.ae_window_max: {window_max} steps is shorter than the AE window rule needs "
+            f"({need} steps for ae.window = {ae.window!r} at dt = {sim.dt:.4g} s); raise it to "
+            f"at least {need}"
+        )
+    return need
