@@ -53,17 +53,6 @@ def open_group(path: str | os.PathLike[str], name: str) -> xr.Dataset:
     return ds
 
 
-def read_columns(
-    ds: xr.Dataset, names: list[str], ranges: list[tuple[int, int]], dim: str
-) -> dict[str, np.ndarray]:
-    """Rows of ``names`` along ``dim`` for the half-open ``ranges``, concatenated in order."""
-    out: dict[str, np.ndarray] = {}
-    for v in names:
-        parts = [np.asarray(ds[v].isel({dim: slice(a, b)}).values) for a, b in ranges]
-        out[v] = np.concatenate(parts) if parts else np.asarray(ds[v].values[:0])
-    return out
-
-
 def read_rows(
     path: str | os.PathLike[str], group: str, names: list[str], ranges: list[tuple[int, int]]
 ) -> dict[str, np.ndarray]:

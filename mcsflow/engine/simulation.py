@@ -16,6 +16,7 @@ import numpy.typing as npt
 from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.kernels.neighbours import pairs_within as _pairs_within
 from mcsflow.engine.kernels.step import compute_forces, do_rebuild, run_block
+from mcsflow.engine.kernels.taps import relink_taps
 from mcsflow.engine.state import BOND_INTACT, DemState, disc_mass_inertia
 from mcsflow.errors import RunError
 from mcsflow.materials import (
@@ -54,7 +55,7 @@ _TAP_FIELDS = {
     "t_fx": np.float64, "t_fy": np.float64, "t_cx": np.float64, "t_cy": np.float64,
     "t_rfx": np.float64, "t_rfy": np.float64,
     "a_crack": np.int64, "a_source": np.int64, "a_other": np.int64, "a_step0": np.int64,
-    "a_rfx": np.float64, "a_rfy": np.float64,
+    "a_rfx": np.float64, "a_rfy": np.float64, "a_pair": np.int64, "a_bond": np.int64,
 }  # fmt: skip
 _PAIR_FIELDS = {"pi": np.int64, "pj": np.int64, "fx": np.float64, "fy": np.float64,
                 "ti": np.float64, "tj": np.float64, "in_idx": np.int64}  # fmt: skip
@@ -277,9 +278,11 @@ class Simulation:
 
     def _rebuild(self) -> int:
         while True:
-            D, _C, W, P, WC, _B, _T = self._bundles()
+            D, _C, W, P, WC, B, T = self._bundles()
             with self._threads():
                 st = int(do_rebuild(D, W, P, WC, self._iv, self._fp))
+                if st == L.ST_OK:
+                    relink_taps(P, WC, B, T, self._iv)
             if st == L.ST_NEED_PAIRS:
                 self._grow_pairs(int(self._iv[L.IV_NEED]))
             elif st == L.ST_NEED_WALLC:

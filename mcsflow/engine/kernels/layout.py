@@ -57,6 +57,6 @@ Taps = namedtuple(
     "Taps",
     "c_step c_bond c_i c_j c_mode c_x c_y c_fn c_fs c_m "
     "t_crack t_source t_other t_offset t_fx t_fy t_cx t_cy t_rfx t_rfy "
-    "a_crack a_source a_other a_step0 a_rfx a_rfy",
+    "a_crack a_source a_other a_step0 a_rfx a_rfy a_pair a_bond",
 )
 Classes = namedtuple("Classes", "emod kratio fric")

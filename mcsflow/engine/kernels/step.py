@@ -18,7 +18,7 @@ from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.kernels.forces import bond_pass, force_pass, gather, pair_pass, wall_pass
 from mcsflow.engine.kernels.motion import first_bad, move_clumps, move_discs, move_walls
 from mcsflow.engine.kernels.neighbours import needs_rebuild, rebuild, walls_moved
-from mcsflow.engine.kernels.taps import process_cracks, write_taps
+from mcsflow.engine.kernels.taps import process_cracks, relink_taps, write_taps
 
 
 @njit(cache=True)
@@ -129,6 +129,7 @@ def run_block(D, C, W, P, WC, B, T, K, iv, fp, nsteps):
             status = do_rebuild(D, W, P, WC, iv, fp)
             if status != L.ST_OK:
                 break
+            relink_taps(P, WC, B, T, iv)
             rebuild_due = False
         p = iv[L.IV_PARITY]
         force_pass(

@@ -10,7 +10,7 @@ the contact point. Entries expire after offset W_max.
 
 import math
 
-from numba import njit
+from numba import njit, prange
 
 from mcsflow.engine.kernels.contact_wall import closest_on_segment
 
@@ -63,6 +63,81 @@ def contact_on(s, o, D, W, P, WC, B):
     ov = D.r[s] - dist
     a = (D.r[s] - 0.5 * ov) / dist if dist > 0.0 else 0.0
     return fx, fy, D.x[s] + a * dx, D.y[s] + a * dy
+
+
+@njit(cache=True, inline="always")
+def find_links(s, o, P, WC, B):
+    """(pair or disc-wall contact index, bond index) linking s and o; -1 where none."""
+    kp = -1
+    b = -1
+    if o >= 0:
+        lo = min(s, o)
+        hi = max(s, o)
+        for k in range(P.ptr[lo], P.ptr[lo + 1]):
+            if P.pj[k] == hi:
+                kp = k
+                break
+        for a in range(B.adj_ptr[s], B.adj_ptr[s + 1]):
+            bb = B.adj[a]
+            if bb < 0:
+                bb = -1 - bb
+            if B.i[bb] == o or B.j[bb] == o:
+                b = bb
+    else:
+        w = -1 - o
+        for k in range(WC.ptr[s], WC.ptr[s + 1]):
+            if WC.w[k] == w:
+                kp = k
+                break
+    return kp, b
+
+
+@njit(cache=True, inline="always")
+def contact_on_linked(s, o, kp, b, d_x, d_y, d_r, p_fx, p_fy, wc_fx, wc_fy, w_x0, w_y0, w_x1,
+                      w_y1, b_state, b_fx, b_fy):  # fmt: skip
+    """:func:`contact_on` with the pair/bond indices known (see :func:`find_links`)."""
+    if o >= 0:
+        lo = min(s, o)
+        hi = max(s, o)
+        fx = 0.0
+        fy = 0.0
+        if kp >= 0:
+            fx += p_fx[kp]
+            fy += p_fy[kp]
+        if b >= 0 and b_state[b] == 3:
+            fx += b_fx[b]
+            fy += b_fy[b]
+        if s == lo:
+            fx = -fx
+            fy = -fy
+        dx = d_x[hi] - d_x[lo]
+        dy = d_y[hi] - d_y[lo]
+        d = math.sqrt(dx * dx + dy * dy)
+        g = d - d_r[lo] - d_r[hi]
+        a = (d_r[lo] + 0.5 * g) / d
+        return fx, fy, d_x[lo] + a * dx, d_y[lo] + a * dy
+    w = -1 - o
+    fx = 0.0
+    fy = 0.0
+    if kp >= 0:
+        fx = wc_fx[kp]
+        fy = wc_fy[kp]
+    qx, qy = closest_on_segment(d_x[s], d_y[s], w_x0[w], w_y0[w], w_x1[w], w_y1[w])
+    dx = qx - d_x[s]
+    dy = qy - d_y[s]
+    dist = math.sqrt(dx * dx + dy * dy)
+    ov = d_r[s] - dist
+    a = (d_r[s] - 0.5 * ov) / dist if dist > 0.0 else 0.0
+    return fx, fy, d_x[s] + a * dx, d_y[s] + a * dy
+
+
+@njit(cache=True)
+def relink_taps(P, WC, B, T, iv):
+    """After a neighbour rebuild: refresh the pair indices of the active tap entries."""
+    for e in range(iv[5]):
+        kp, b = find_links(T.a_source[e], T.a_other[e], P, WC, B)
+        T.a_pair[e] = kp
+        T.a_bond[e] = b
 
 
 @njit(cache=True, inline="always")
@@ -170,6 +245,9 @@ def process_cracks(D, W, P, WC, B, T, iv, nb, nchunk, chunk_breaks, step, p):
                     cnt = _contacts_of(s, D, W, P, WC, B, T.a_other, e0, True)
                     for e in range(e0, e0 + cnt):
                         fx, fy, _, _ = contact_on(s, T.a_other[e], D, W, P, WC, B)
+                        kp, bl = find_links(s, T.a_other[e], P, WC, B)
+                        T.a_pair[e] = kp
+                        T.a_bond[e] = bl
                         T.a_crack[e] = gid
                         T.a_source[e] = s
                         T.a_step0[e] = step
@@ -194,23 +272,57 @@ def process_cracks(D, W, P, WC, B, T, iv, nb, nchunk, chunk_breaks, step, p):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _tap_rows(D, W, P, WC, B, T, nact, base, step):
-    for e in range(nact):
-        s = T.a_source[e]
-        o = T.a_other[e]
-        fx, fy, cx, cy = contact_on(s, o, D, W, P, WC, B)
+    d_x = D.x
+    d_y = D.y
+    d_r = D.r
+    p_fx = P.fx
+    p_fy = P.fy
+    wc_fx = WC.fx
+    wc_fy = WC.fy
+    w_x0 = W.x0
+    w_y0 = W.y0
+    w_x1 = W.x1
+    w_y1 = W.y1
+    b_state = B.state
+    b_fx = B.fx
+    b_fy = B.fy
+    a_crack = T.a_crack
+    a_source = T.a_source
+    a_other = T.a_other
+    a_pair = T.a_pair
+    a_bond = T.a_bond
+    a_step0 = T.a_step0
+    a_rfx = T.a_rfx
+    a_rfy = T.a_rfy
+    t_crack = T.t_crack
+    t_source = T.t_source
+    t_other = T.t_other
+    t_offset = T.t_offset
+    t_fx = T.t_fx
+    t_fy = T.t_fy
+    t_cx = T.t_cx
+    t_cy = T.t_cy
+    t_rfx = T.t_rfx
+    t_rfy = T.t_rfy
+    for e in prange(nact):
+        s = a_source[e]
+        o = a_other[e]
+        fx, fy, cx, cy = contact_on_linked(s, o, a_pair[e], a_bond[e], d_x, d_y, d_r, p_fx, p_fy,
+                                           wc_fx, wc_fy, w_x0, w_y0, w_x1, w_y1, b_state, b_fx,
+                                           b_fy)  # fmt: skip
         r = base + e
-        T.t_crack[r] = T.a_crack[e]
-        T.t_source[r] = s
-        T.t_other[r] = o
-        T.t_offset[r] = step - T.a_step0[e]
-        T.t_fx[r] = fx
-        T.t_fy[r] = fy
-        T.t_cx[r] = cx
-        T.t_cy[r] = cy
-        T.t_rfx[r] = T.a_rfx[e]
-        T.t_rfy[r] = T.a_rfy[e]
+        t_crack[r] = a_crack[e]
+        t_source[r] = s
+        t_other[r] = o
+        t_offset[r] = step - a_step0[e]
+        t_fx[r] = fx
+        t_fy[r] = fy
+        t_cx[r] = cx
+        t_cy[r] = cy
+        t_rfx[r] = a_rfx[e]
+        t_rfy[r] = a_rfy[e]
 
 
 @njit(cache=True)
@@ -231,6 +343,8 @@ def write_taps(D, W, P, WC, B, T, iv, step):
                 T.a_source[k] = T.a_source[e]
                 T.a_other[k] = T.a_other[e]
                 T.a_step0[k] = T.a_step0[e]
+                T.a_pair[k] = T.a_pair[e]
+                T.a_bond[k] = T.a_bond[e]
                 T.a_rfx[k] = T.a_rfx[e]
                 T.a_rfy[k] = T.a_rfy[e]
             k += 1
