@@ -24,17 +24,6 @@ from mcsflow.ae.synthetic import random_store
 from mcsflow.config.ae import AEConfig
 
 
-def _median_time(fn: object, repeats: int) -> tuple[float, list[float], xr.Dataset]:
-    times = []
-    out = None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        out = fn()  # type: ignore[operator]
-        times.append(time.perf_counter() - t)
-    assert out is not None
-    return statistics.median(times), times, out
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--cracks", type=int, default=10_000)
@@ -56,30 +45,38 @@ def main() -> None:
             f"{args.contacts} contacts/crack -> {n_taps:,} tap rows"
         )
         analyse_run(path, cfg, workers=0, write=False)  # warm-up: numba cache, page cache
+        # modes are interleaved within every repeat so that each sees the same (shared) load
+        modes = [
+            "single process",
+            "1 worker, incl. cluster start",
+            "2 workers, incl. cluster start",
+            "1 worker, running cluster",
+            "2 workers, running cluster",
+        ]
+        times: dict[str, list[float]] = {m: [] for m in modes}
         results: dict[str, xr.Dataset] = {}
-        med, ts, results["serial"] = _median_time(
-            lambda: analyse_run(path, cfg, workers=0, write=False), args.repeats
-        )
-        print(f"single process : median {med:6.2f} s  (runs {', '.join(f'{t:.2f}' for t in ts)})")
-        for n in (1, 2):
-            med, ts, results[f"cold{n}"] = _median_time(
-                lambda n=n: analyse_run(path, cfg, workers=n, write=False), args.repeats
-            )
+        with dask_mapper(workers=1) as m1, dask_mapper(workers=2) as m2:
+            compute_events(path, cfg, m1)  # warm the workers
+            compute_events(path, cfg, m2)
+            runs = {
+                modes[0]: lambda: analyse_run(path, cfg, workers=0, write=False),
+                modes[1]: lambda: analyse_run(path, cfg, workers=1, write=False),
+                modes[2]: lambda: analyse_run(path, cfg, workers=2, write=False),
+                modes[3]: lambda: build_catalog(compute_events(path, cfg, m1)),
+                modes[4]: lambda: build_catalog(compute_events(path, cfg, m2)),
+            }
+            for _ in range(args.repeats):
+                for mode in modes:
+                    t = time.perf_counter()
+                    results[mode] = runs[mode]()
+                    times[mode].append(time.perf_counter() - t)
+        for mode in modes:
+            ts = times[mode]
             print(
-                f"{n} worker(s), incl. cluster start: median {med:6.2f} s  "
+                f"{mode:32s}: median {statistics.median(ts):6.2f} s  "
                 f"(runs {', '.join(f'{t:.2f}' for t in ts)})"
             )
-            with dask_mapper(workers=n) as mapper:
-                compute_events(path, cfg, mapper)  # warm the workers
-                med, ts, results[f"warm{n}"] = _median_time(
-                    lambda mapper=mapper: build_catalog(compute_events(path, cfg, mapper)),
-                    args.repeats,
-                )
-            print(
-                f"{n} worker(s), running cluster : median {med:6.2f} s  "
-                f"(runs {', '.join(f'{t:.2f}' for t in ts)})"
-            )
-        ref = results["serial"]
+        ref = results[modes[0]]
         for ds in results.values():
             xr.testing.assert_identical(ref, ds)
         assert int(ref.member_count.sum()) == args.cracks

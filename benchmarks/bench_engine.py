@@ -55,7 +55,9 @@ def main() -> int:
     a = ap.parse_args()
     runs = [ours(a.n, a.steps, a.threads) for _ in range(a.repeats)]
     med = statistics.median(r["particle_steps_per_s"] for r in runs)
-    print(json.dumps({**runs[-1], "particle_steps_per_s": med, "repeats": a.repeats}))
+    cmed = statistics.median(r["contact_steps_per_s"] for r in runs)
+    rec = {**runs[-1], "particle_steps_per_s": med, "contact_steps_per_s": cmed}
+    print(json.dumps({**rec, "repeats": a.repeats}))
     cpp = runs[-1]["contacts_per_particle"]
     print(
         f"mcsflow: {med:.4g} particle-steps/s (median of {a.repeats}), N={a.n}, "

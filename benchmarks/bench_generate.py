@@ -59,6 +59,7 @@ def main() -> int:
         "timings": spec.attrs["timings"],
         "summary": summ,
         "packing": spec.attrs["packing"],
+        "porosity_interior": spec.interior_porosity(),
         "psd_max_deviation": spec.attrs["psd_max_deviation"],
         "morphology": spec.attrs["morphology"],
         "baseline_morphology": spec.attrs["baseline_morphology"],

@@ -56,7 +56,9 @@ def dask_mapper(workers: int | None = None, scheduler: str | None = None) -> Ite
             import dask
 
             with dask.config.set({"distributed.nanny.pre-spawn-environ": PRE_SPAWN_ENV}):
-                cluster = LocalCluster(n_workers=n, silence_logs=logging.ERROR, **LOCAL_CLUSTER_KW)
+                cluster = LocalCluster(
+                    n_workers=n, silence_logs=logging.CRITICAL, **LOCAL_CLUSTER_KW
+                )
             client = Client(cluster)
     except (OSError, TimeoutError) as err:
         if cluster is not None:

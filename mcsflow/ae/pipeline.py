@@ -83,7 +83,8 @@ def load_inputs(path: str | os.PathLike[str]) -> RunInputs:
         if key not in taps.attrs:
             raise InputFileError(f"{path}: ae_taps attrs lack {key!r}")
     names = list(CRACK_VARS) + [v for v in OPTIONAL_CRACK_VARS if v in cr.variables]
-    cracks = {v: np.asarray(cr[v].values) for v in names}
+    # read the (committed) rows straight from zarr: no dask graph, no trip through a cluster
+    cracks = read_rows(path, "cracks", names, [(0, int(cr.sizes.get("crack", 0)))])
     n_taps = int(taps.sizes.get("tap", 0))
     end = cracks["tap_start"] + cracks["tap_count"]
     if end.size and (int(cracks["tap_start"].min()) < 0 or int(end.max()) > n_taps):

@@ -82,6 +82,12 @@ class PackingConfig(Section):
     servo_gain: float = Field(
         0.3, gt=0.0, le=1.0, description="wall servo relaxation factor (fraction per step) [1]"
     )
+    servo_strain_per_step: float = Field(
+        4.0e-6,
+        gt=0.0,
+        le=1.0e-4,
+        description="fastest wall motion per step as a fraction of the shorter box side [1]",
+    )
     floater_max_growth: float = Field(
         0.1,
         ge=0.0,

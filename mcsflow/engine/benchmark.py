@@ -209,22 +209,23 @@ def taps_overhead(
     ck = sim.get_state()
     table = sim.table
     out: dict[str, float] = {}
-    for taps in (True, False):
-        times = []
-        for _ in range(repeats):
+    times: dict[bool, list[float]] = {True: [], False: []}
+    for _ in range(repeats):  # interleaved: the machine's load drifts
+        for taps in (True, False):
             d = {key: v.copy() for key, v in ck.items()}
             d["engine.iv"][L_TAPS_ON] = 1 if taps else 0
             run = Simulation.from_state(d, table, threads=threads)
             c0 = run.crack_counts()
             t0 = time.perf_counter()
             run.run(steps)
-            times.append(time.perf_counter() - t0)
+            times[taps].append(time.perf_counter() - t0)
             c1 = run.crack_counts()
             rows = run.drain_taps(final=True)["crack"].size
-        key = "taps" if taps else "no_taps"
-        out[f"{key}_s"] = float(np.median(times))
-        out[f"{key}_cracks"] = float(sum(c1) - sum(c0))
-        out[f"{key}_tap_rows"] = float(rows)
+            key = "taps" if taps else "no_taps"
+            out[f"{key}_cracks"] = float(sum(c1) - sum(c0))
+            out[f"{key}_tap_rows"] = float(rows)
+    out["taps_s"] = float(np.median(times[True]))
+    out["no_taps_s"] = float(np.median(times[False]))
     out["overhead"] = out["taps_s"] / out["no_taps_s"] - 1.0
     out["n"] = float(s.n_discs)
     out["steps"] = float(steps)

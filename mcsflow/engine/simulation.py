@@ -13,6 +13,7 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
+from mcsflow.config.engine import EngineConfig
 from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.kernels.neighbours import pairs_within as _pairs_within
 from mcsflow.engine.kernels.step import compute_forces, do_rebuild, run_block
@@ -177,6 +178,34 @@ class Simulation:
         self.dt = dt
         with self._threads():
             compute_forces(*self._bundles_forces(), 0.0)
+
+    @classmethod
+    def from_config(
+        cls,
+        state: DemState,
+        table: MaterialTable,
+        engine: EngineConfig,
+        *,
+        window_max: int = 200,
+        gravity: tuple[float, float] = (0.0, 0.0),
+        taps: bool = True,
+    ) -> Simulation:
+        """A simulation with the ``[engine]`` section's damping (α from Q_s, eq 15), time step
+        (or safety factor), skin (``skin_ratio`` × mean radius) and threads; ``window_max`` is
+        ``output.ae_window_max``."""
+        skin = engine.skin_ratio * float(np.mean(state.radius)) if state.n_discs else None
+        return cls(
+            state,
+            table,
+            damping=engine.alpha,
+            dt=engine.timestep,
+            safety=engine.safety_factor,
+            threads=engine.threads,
+            window_max=window_max,
+            skin=skin,
+            gravity=gravity,
+            taps=taps,
+        )
 
     # ------------------------------------------------------------------ allocation
     def _alloc(self, n: int, cap_c: int, cap_t: int) -> None:

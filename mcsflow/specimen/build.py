@@ -83,6 +83,17 @@ class Specimen:
         """1 − Σ π r² / box area [1] (PFC convention, overlaps counted twice)."""
         return float(1.0 - math.pi * np.sum(self.radius**2) / self.box_area())
 
+    def interior_porosity(self) -> float:
+        """Porosity [1] of the window inset from the walls by 2 × the largest sand diameter
+        (no wall boundary layer; :mod:`mcsflow.specimen.porosity`), pixel = R_min(sand) / 3."""
+        from mcsflow.specimen.porosity import window_porosity
+
+        sand = self.radius[self.material == 0]
+        margin = 4.0 * float(sand.max())
+        return window_porosity(
+            self.x, self.y, self.radius, self.walls, margin, float(sand.min()) / 3.0
+        )
+
     def calcite_fraction(self) -> float:
         """Seed-disc area / box area [1]."""
         r = self.radius[self.material == 1]
@@ -134,6 +145,7 @@ class Specimen:
             "wall_bottom": ((), float(self.walls[2])),
             "wall_top": ((), float(self.walls[3])),
             "porosity": ((), self.porosity()),
+            "porosity_interior": ((), self.interior_porosity()),
             "calcite_fraction": ((), self.calcite_fraction()),
             "n_lab": ((), comp.n_lab),
             "pore_filling": ((), comp.pore_filling),
@@ -235,6 +247,7 @@ def packing_params(study: Study) -> packing.PackingParams:
         growth_steps=c.growth_steps,
         settle_steps=c.settle_steps,
         servo_gain=c.servo_gain,
+        servo_strain_per_step=c.servo_strain_per_step,
         floater_max_growth=c.floater_max_growth,
         floater_rounds=c.floater_rounds,
         check_every=c.check_every,

@@ -23,9 +23,7 @@ def _plt() -> Any:
     return plt
 
 
-def plot_psd(
-    size: np.ndarray, target: np.ndarray, radii: np.ndarray, path: str | Path
-) -> Path:
+def plot_psd(size: np.ndarray, target: np.ndarray, radii: np.ndarray, path: str | Path) -> Path:
     """Fig 3: target PSD (sizes [m], percent passing) and the generated curve of ``radii`` [m]."""
     plt = _plt()
     d = np.sort(2.0 * np.asarray(radii))

@@ -9,12 +9,15 @@ discs, rigid crystals, local damping):
    kinetic-energy ratio falls below the limit (or ``settle_steps``);
 2. **isotropic stress**: each of the four walls is servo-controlled to the stress σ0
    (``isotropic_stress``), until the mean wall stress of both directions is within
-   ``stress_tolerance`` of σ0;
+   ``stress_tolerance`` of σ0; a wall moves at most ``servo_strain_per_step`` × the shorter box
+   side per step (so the servo is equally fast at every scale);
 3. **floaters**: sand discs with fewer than ``min_contacts`` contacts are grown just enough to
    touch their ``min_contacts``-th nearest neighbour (if that needs at most
    ``floater_max_growth`` of the radius), then the servo cycles again (``floater_rounds`` times);
 4. **relaxation**: cycle with the servo on until KE / strain energy < ``ke_ratio`` and mean
    unbalanced force / mean contact force < ``unbalanced_ratio``, or ``max_steps`` in total.
+   Free discs without contacts (rattlers) get their velocity zeroed at every check (local
+   damping cannot slow a force-free disc).
 """
 
 from __future__ import annotations
@@ -47,6 +50,7 @@ class PackingParams:
     growth_steps: int = 3000
     settle_steps: int = 3000
     servo_gain: float = 0.3
+    servo_strain_per_step: float = 4.0e-6
     floater_max_growth: float = 0.1
     floater_rounds: int = 2
     check_every: int = 200
@@ -244,6 +248,7 @@ class GenesisPacker:
             chunk = min(p.check_every, max_steps - used)
             self.run(chunk)
             used += chunk
+            self.stop_rattlers()
             m = self.measures()
             ok = m["ke_ratio"] < p.ke_ratio
             if not ke_only:
@@ -256,6 +261,21 @@ class GenesisPacker:
             if ok:
                 break
         return used
+
+    def stop_rattlers(self) -> int:
+        """Zero the velocity of free discs without any contact; returns how many.
+
+        Local damping acts on the unbalanced force only, so a disc flying free in its cage keeps
+        its speed for ever; in a quasi-static genesis its kinetic energy is meaningless (PFC
+        genesis scripts reset such velocities the same way)."""
+        nf = self.n_free
+        w = self.walls
+        x, y, r = self.x[:nf], self.y[:nf], self.r[:nf]
+        touching_wall = (x - r < w[0]) | (x + r > w[1]) | (y - r < w[2]) | (y + r > w[3])
+        idle = np.flatnonzero((self.ncont[:nf] == 0) & ~touching_wall)
+        self.vx[idle] = 0.0
+        self.vy[idle] = 0.0
+        return int(idle.size)
 
     # ------------------------------------------------------------------ procedure
     def grow(self, r_final: F64) -> None:
@@ -272,7 +292,9 @@ class GenesisPacker:
     def servo_on(self) -> None:
         """Switch the four-wall stress servo on at the isotropic stress."""
         p = self.p
-        v_max = 0.05 * self.r_med / (self.dt * 200.0)
+        w = self.walls
+        side = min(w[1] - w[0], w[3] - w[2])
+        v_max = p.servo_strain_per_step * side / self.dt
         self.servo[:] = (1.0, p.isotropic_stress, p.servo_gain, v_max)
 
     def fix_floaters(self) -> tuple[int, int]:
