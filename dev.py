@@ -65,8 +65,14 @@ def demo() -> int:
     ensure_venv()
     mcs = BIN / "mcsflow"
     study = ROOT / "workflows" / "typical_conditions.toml"
+    DEMO_OUT.mkdir(exist_ok=True)
+    run = DEMO_OUT / "run.zarr"
     _run(mcs, "composition")
     _run(mcs, "check", study, "--scale", "0.1")
+    _run(mcs, "run", study, "--out", run, "--scale", "0.1", "--overwrite")
+    _run(mcs, "analyse", run)
+    _run(mcs, "report", run, "--out", DEMO_OUT / "report")
+    _say(f"done: run store {run}, figures and summary.json in {DEMO_OUT / 'report'}")
     return 0
 
 
