@@ -63,6 +63,9 @@ def register(app: typer.Typer) -> None:
         ),
         seed: int | None = typer.Option(None, "--seed", help="random seed (default: study's)"),
         as_json: bool = typer.Option(False, "--json", help="print a one-line JSON summary"),
+        figures: Path | None = typer.Option(
+            None, "--figures", help="also write psd.png (Fig 3) and crystal_stages.png (Fig 2)"
+        ),
     ) -> None:
         """Generate a specimen (PSD sand, calcite crystals, packing, bonds) as a Zarr store."""
         from mcsflow.config import load_study
@@ -83,6 +86,21 @@ def register(app: typer.Typer) -> None:
             study = study.with_overrides(**overrides)
         spec = build_specimen(study)
         write_specimen_store(spec, out, study.to_json())
+        if figures is not None:
+            from mcsflow.specimen.crystals import CrystalParams
+            from mcsflow.specimen.figures import plot_crystal_stages, plot_psd
+
+            figures.mkdir(parents=True, exist_ok=True)
+            sand = spec.radius[spec.material == 0]
+            plot_psd(spec.psd_size, spec.psd_target, sand, figures / "psd.png")
+            c = study.calcite
+            params = CrystalParams(
+                c.r_min, c.r_max, c.gamma, c.n_vertices, c.n_vertices_std, c.axis_ratio
+            )
+            plot_crystal_stages(
+                params, c.r_min * c.seed_radius_factor, figures / "crystal_stages.png",
+                seed=study.study.seed,
+            )  # fmt: skip
         summary = spec.summary()
         if as_json:
             print_json(summary)
