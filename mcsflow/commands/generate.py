@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+import warnings
 from pathlib import Path
 
 import typer
@@ -45,6 +46,9 @@ def write_specimen_store(spec: object, out: Path, study_json: str) -> None:
     ds.to_zarr(str(tmp), group="specimen", mode="w", zarr_format=3, consolidated=False)
     root = zarr.open_group(str(tmp), mode="r+", zarr_format=3)
     root.attrs["complete"] = True
+    with warnings.catch_warnings():  # "consolidated metadata is not in the v3 spec" notice
+        warnings.simplefilter("ignore", UserWarning)
+        zarr.consolidate_metadata(str(tmp), zarr_format=3)  # plain xr.open_datatree works
     if out.exists():
         shutil.rmtree(out)
     tmp.rename(out)

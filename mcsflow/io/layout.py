@@ -33,6 +33,7 @@ GENERATED_SCHEMAS: Final[tuple[str, ...]] = (
     "snapshots",
     "run",
     "analysis",
+    "specimen",
 )
 
 

@@ -1,0 +1,1 @@
+"""Tests of specimen genesis (issue 4)."""
