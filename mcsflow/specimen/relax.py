@@ -135,7 +135,8 @@ def disc_forces(
     fy: F64,
     ncont: I64,
 ) -> None:
-    """Contact force on each disc [N] (frictionless linear, no tension) and its disc contacts.
+    """Contact force on each disc [N] (frictionless linear, no tension) and its number of
+    contacts (discs and walls) in ``ncont``.
 
     ``emod`` (3,) E* per class id mat_i + mat_j [Pa]; ``walls`` (4,) = x_left, x_right, y_bottom,
     y_top [m]; disc-wall stiffness 2 E*_wall (t = 1).
@@ -163,15 +164,19 @@ def disc_forces(
         ov = xl - (x[i] - ri)
         if ov > 0.0:
             fxi += kw * ov
+            nc += 1
         ov = (x[i] + ri) - xr
         if ov > 0.0:
             fxi -= kw * ov
+            nc += 1
         ov = yb - (y[i] - ri)
         if ov > 0.0:
             fyi += kw * ov
+            nc += 1
         ov = (y[i] + ri) - yt
         if ov > 0.0:
             fyi -= kw * ov
+            nc += 1
         fx[i] = fxi
         fy[i] = fyi
         ncont[i] = nc
@@ -420,3 +425,234 @@ def energies(
                 nct += 1
     nb = n_free + cvx.size
     return ke, se, unb / max(nb, 1), fsum / max(nct, 1), nct
+
+
+# ---------------------------------------------------------------------- FIRE minimisation
+# FIRE (Bitzek et al. 2006, "FIRE 2.0" ordering of Guénolé et al. 2020): damped dynamics with a
+# global power check. It finds the static equilibrium of a packing at fixed radii and walls much
+# faster than local damping near jamming, where the softest modes of a frictionless packing at a
+# small stress (σ0/E* ~ 3e-5) have periods of thousands of steps. ``fire`` (7,) holds the
+# mutable FIRE state: [dt, a, n_positive, dt_max, a_start, n_delay, unused].
+
+NBLOCK = 64  # fixed reduction blocks: sums do not depend on the thread count
+
+
+@njit(parallel=True, cache=True)
+def _fire_sums(  # type: ignore[no-untyped-def]
+    n_free, x, y, vx, vy, fx, fy, cptr, cmem, cx, cy, cvx, cvy, com, cfx, cfy, ctq, lsc, part
+):
+    """Clump force/torque sums, then per-block partial sums of P = F·v, |v|², |F|² over the free
+    discs (and, in block 0, the clumps; rotation scaled by the length ``lsc``) into ``part``."""
+    for c in prange(cx.size):
+        sfx = 0.0
+        sfy = 0.0
+        stq = 0.0
+        for q in range(cptr[c], cptr[c + 1]):
+            m = cmem[q]
+            sfx += fx[m]
+            sfy += fy[m]
+            stq += (x[m] - cx[c]) * fy[m] - (y[m] - cy[c]) * fx[m]
+        cfx[c], cfy[c], ctq[c] = sfx, sfy, stq
+    chunk = (n_free + NBLOCK - 1) // NBLOCK
+    for b in prange(NBLOCK):
+        p = 0.0
+        vv = 0.0
+        ff = 0.0
+        for i in range(b * chunk, min((b + 1) * chunk, n_free)):
+            p += fx[i] * vx[i] + fy[i] * vy[i]
+            vv += vx[i] * vx[i] + vy[i] * vy[i]
+            ff += fx[i] * fx[i] + fy[i] * fy[i]
+        if b == 0:
+            for c in range(cx.size):
+                w = com[c] * lsc
+                t = ctq[c] / lsc
+                p += cfx[c] * cvx[c] + cfy[c] * cvy[c] + t * w
+                vv += cvx[c] ** 2 + cvy[c] ** 2 + w * w
+                ff += cfx[c] ** 2 + cfy[c] ** 2 + t * t
+        part[b, 0] = p
+        part[b, 1] = vv
+        part[b, 2] = ff
+
+
+@njit(parallel=True, cache=True)
+def _fire_move(  # type: ignore[no-untyped-def]
+    n_free,
+    x,
+    y,
+    vx,
+    vy,
+    fx,
+    fy,
+    mass,
+    cptr,
+    cmem,
+    cx,
+    cy,
+    cth,
+    cvx,
+    cvy,
+    com,
+    cmass,
+    cinertia,
+    cdx,
+    cdy,
+    cfx,
+    cfy,
+    ctq,
+    lsc,
+    dt,
+    a,
+    ratio,
+    back,
+    reset,
+):
+    """FIRE update: optional back-step (x -= back·v) and velocity reset, then v += F/m dt,
+    v = (1 − a) v + a (|v|/|F|) F (``ratio`` = |v|/|F| global), x += v dt; clumps alike."""
+    for i in prange(n_free):
+        if back > 0.0:
+            x[i] -= back * vx[i]
+            y[i] -= back * vy[i]
+        if reset:
+            vx[i] = 0.0
+            vy[i] = 0.0
+        vx[i] += fx[i] / mass[i] * dt
+        vy[i] += fy[i] / mass[i] * dt
+        vx[i] = (1.0 - a) * vx[i] + a * ratio * fx[i]
+        vy[i] = (1.0 - a) * vy[i] + a * ratio * fy[i]
+        x[i] += vx[i] * dt
+        y[i] += vy[i] * dt
+    for c in prange(cx.size):
+        if back > 0.0:
+            cx[c] -= back * cvx[c]
+            cy[c] -= back * cvy[c]
+            cth[c] -= back * com[c]
+        if reset:
+            cvx[c] = 0.0
+            cvy[c] = 0.0
+            com[c] = 0.0
+        cvx[c] += cfx[c] / cmass[c] * dt
+        cvy[c] += cfy[c] / cmass[c] * dt
+        com[c] += ctq[c] / cinertia[c] * dt
+        cvx[c] = (1.0 - a) * cvx[c] + a * ratio * cfx[c]
+        cvy[c] = (1.0 - a) * cvy[c] + a * ratio * cfy[c]
+        com[c] = (1.0 - a) * com[c] + a * ratio * ctq[c] / (lsc * lsc)
+        cx[c] += cvx[c] * dt
+        cy[c] += cvy[c] * dt
+        cth[c] += com[c] * dt
+        cs, sn = math.cos(cth[c]), math.sin(cth[c])
+        for q in range(cptr[c], cptr[c + 1]):
+            m = cmem[q]
+            x[m] = cx[c] + cdx[q] * cs - cdy[q] * sn
+            y[m] = cy[c] + cdx[q] * sn + cdy[q] * cs
+            vx[m] = cvx[c] - com[c] * (y[m] - cy[c])
+            vy[m] = cvy[c] + com[c] * (x[m] - cx[c])
+
+
+@njit(cache=True)
+def fire_block(  # type: ignore[no-untyped-def]
+    nsteps,
+    n_free,
+    x,
+    y,
+    r,
+    vx,
+    vy,
+    fx,
+    fy,
+    ncont,
+    mass,
+    mat,
+    emod,
+    e_wall,
+    ptr,
+    idx,
+    walls,
+    cptr,
+    cmem,
+    cx,
+    cy,
+    cth,
+    cvx,
+    cvy,
+    com,
+    cmass,
+    cinertia,
+    cdx,
+    cdy,
+    cfx,
+    cfy,
+    ctq,
+    lsc,
+    fire,
+    x_ref,
+    y_ref,
+    walls_ref,
+    skin,
+):
+    """Advance up to ``nsteps`` FIRE steps at fixed radii and walls; returns (status, steps).
+
+    FIRE constants: f_inc 1.1, f_dec 0.5, a_start ``fire[4]``, f_a 0.99, N_delay ``fire[5]``,
+    dt_min = dt_max / 50. Status 1: the Verlet skin is used up (rebuild and call again).
+    """
+    part = np.zeros((NBLOCK, 3))
+    for step in range(nsteps):
+        disc_forces(x, y, r, mat, emod, ptr, idx, walls, e_wall, fx, fy, ncont)
+        _fire_sums(
+            n_free, x, y, vx, vy, fx, fy, cptr, cmem, cx, cy, cvx, cvy, com, cfx, cfy, ctq,
+            lsc, part,
+        )  # fmt: skip
+        p = 0.0
+        vv = 0.0
+        ff = 0.0
+        for b in range(NBLOCK):
+            p += part[b, 0]
+            vv += part[b, 1]
+            ff += part[b, 2]
+        dt, a = fire[0], fire[1]
+        back = 0.0
+        reset = False
+        if p > 0.0:
+            fire[2] += 1.0
+            if fire[2] > fire[5]:
+                dt = min(dt * 1.1, fire[3])
+                a *= 0.99
+        else:
+            fire[2] = 0.0
+            back = 0.5 * dt
+            reset = True
+            dt = max(dt * 0.5, fire[3] / 50.0)
+            a = fire[4]
+            vv = 0.0
+        fire[0], fire[1] = dt, a
+        ratio = math.sqrt(vv / ff) if ff > 0.0 else 0.0
+        _fire_move(
+            n_free, x, y, vx, vy, fx, fy, mass, cptr, cmem, cx, cy, cth, cvx, cvy, com, cmass,
+            cinertia, cdx, cdy, cfx, cfy, ctq, lsc, dt, a, ratio, back, reset,
+        )  # fmt: skip
+        if step % 8 == 7 or step == nsteps - 1:
+            worst = 0.0
+            for i in range(x.size):
+                d = math.sqrt((x[i] - x_ref[i]) ** 2 + (y[i] - y_ref[i]) ** 2)
+                worst = max(worst, d)
+            if 2.0 * worst > 0.8 * skin:
+                return STATUS_REBUILD, step + 1
+    return STATUS_DONE, nsteps
+
+
+@njit(cache=True)
+def mean_overlap(x: F64, y: F64, r: F64, ptr: I64, idx: I64) -> float:
+    """Mean relative overlap (R_i + R_j − d) / (R_i + R_j) [1] of the touching disc pairs."""
+    s = 0.0
+    n = 0
+    for i in range(x.size):
+        for q in range(ptr[i], ptr[i + 1]):
+            j = idx[q]
+            if j <= i:
+                continue
+            dx, dy = x[j] - x[i], y[j] - y[i]
+            rr = r[i] + r[j]
+            d2 = dx * dx + dy * dy
+            if d2 < rr * rr:
+                s += (rr - math.sqrt(d2)) / rr
+                n += 1
+    return s / max(n, 1)
