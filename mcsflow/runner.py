@@ -95,8 +95,8 @@ class Store(Protocol):
 def snapshot_arrays(sim: Simulation) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Disc and contact columns of a ``snapshots/<point>`` group (registry dtypes).
 
-    Contact forces are given on body ``i`` as the registry says: the engine reports disc-disc
-    forces on ``j`` (negated here) and disc-wall forces on the disc ``i`` (kept).
+    Contact forces are on body ``i``, as the registry says and as ``Simulation.contacts()``
+    reports them.
     """
     s = sim.state
     discs = {
@@ -111,9 +111,6 @@ def snapshot_arrays(sim: Simulation) -> tuple[dict[str, np.ndarray], dict[str, n
     }
     c = sim.contacts()
     contacts = {k: np.asarray(v).copy() for k, v in c.items()}
-    pair = contacts["j"] >= 0
-    contacts["fx"][pair] *= -1.0
-    contacts["fy"][pair] *= -1.0
     contacts["i"] = contacts["i"].astype(np.int64)
     contacts["j"] = contacts["j"].astype(np.int64)
     contacts["bonded"] = contacts["bonded"].astype(np.int8)

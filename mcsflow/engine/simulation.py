@@ -778,8 +778,10 @@ class Simulation:
     def contacts(self) -> dict[str, np.ndarray]:
         """Active contacts (touching or bonded), one row per disc pair and per disc-wall contact.
 
-        Columns: i, j (j = −1 − wall for walls), fx, fy (total force on j, or on disc i for
-        walls [N]), cx, cy (contact point [m]), bonded (bool).
+        Columns: i, j (disc pairs: i < j; walls: j = −1 − wall), fx, fy (total force, linear +
+        bond, on body i [N]: on the disc i from disc j, or from the wall; for a compressed pair
+        it points from j to i), cx, cy (contact point [m]), bonded (bool). The force on j is
+        the negative (Newton's third law).
         """
         s = self.state
         n = s.n_discs
@@ -813,8 +815,8 @@ class Simulation:
         return {
             "i": np.concatenate([i, wd]).astype(np.int64),
             "j": np.concatenate([j, -1 - ww]).astype(np.int64),
-            "fx": np.concatenate([f[:, 0], fwx]),
-            "fy": np.concatenate([f[:, 1], fwy]),
+            "fx": np.concatenate([-f[:, 0], fwx]),  # kernels store pair forces on j
+            "fy": np.concatenate([-f[:, 1], fwy]),
             "cx": np.concatenate([cx, wcx]),
             "cy": np.concatenate([cy, wcy]),
             "bonded": np.concatenate([bonded, np.zeros(wd.shape[0], dtype=bool)]),

@@ -35,6 +35,33 @@ def test_two_disc_normal_impact(table: MaterialTable) -> None:
     assert np.all(st.omega == 0.0)
 
 
+def test_contacts_report_the_force_on_body_i(table: MaterialTable) -> None:
+    """contacts(): a compressed pair pushes i away from j (force on i along x_i − x_j), magnitude
+    k_n · overlap (rel. 1e-9), contact point midway; a disc-wall row gives the force on the disc."""
+    overlap = 1.0e-6
+    ang = 0.3  # j up and to the right of i
+    d = 2.0 * R - overlap
+    x = [0.0, d * math.cos(ang), 10.0 * R]
+    y = [5.0 * R, 5.0 * R + d * math.sin(ang), R - overlap]
+    st = DemState.from_arrays(x, y, [R, R, R], density=RHO)
+    st.add_wall(5 * R, 0.0, 15 * R, 0.0)
+    sim = Simulation(st, table, damping=0.0)
+    c = sim.contacts()
+    assert c["i"].tolist() == [0, 2] and c["j"].tolist() == [1, -1]
+    kn = 2.0 * R * table[0].emod / (2.0 * R)
+    f_i = np.array([c["fx"][0], c["fy"][0]])
+    from_j_to_i = np.array([x[0] - x[1], y[0] - y[1]]) / d
+    assert np.isclose(np.linalg.norm(f_i), kn * overlap, rtol=1e-9)
+    assert np.allclose(f_i / np.linalg.norm(f_i), from_j_to_i, rtol=0.0, atol=1e-12)
+    # the engine's own resultant on disc i is this contact force (nothing else touches it)
+    fx_i, fy_i = sim._disc_f["fx"][0], sim._disc_f["fy"][0]
+    assert np.isclose(fx_i, f_i[0], rtol=1e-12) and np.isclose(fy_i, f_i[1], rtol=1e-12)
+    assert np.isclose(c["cx"][0], 0.5 * (x[0] + x[1]), rtol=1e-12)
+    # wall below disc 2 pushes it up: force on the disc (i), kept as before
+    assert np.isclose(c["fy"][1], 2.0 * table["wall"].emod * overlap, rtol=1e-9)
+    assert c["fx"][1] == 0.0
+
+
 def test_disc_on_wall_static_force(table: MaterialTable) -> None:
     """Force on the wall = k_n · overlap with k_n = 2 t E* (disc-wall deformability)."""
     overlap = 1.0e-6

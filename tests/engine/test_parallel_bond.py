@@ -45,8 +45,9 @@ def test_tension_stiffness_no_linear_tension_and_break(table: MaterialTable) -> 
         gap = st.x[1] - st.x[0] - 2.0 * R
         assert math.isclose(st.bond_fn[0], knbar * AREA * gap, rel_tol=1e-9, abs_tol=1e-9)
         c = sim.contacts()
-        # total force on j equals the bond force alone (no tension in the linear part)
-        assert math.isclose(c["fx"][0], -st.bond_fn[0], rel_tol=1e-12)
+        # total force on i equals the bond force alone (no tension in the linear part): the
+        # stretched bond pulls i (left) toward j, +F̄_n along x
+        assert math.isclose(c["fx"][0], st.bond_fn[0], rel_tol=1e-12)
         last_fn = st.bond_fn[0]
     assert broke_at is not None
     assert st.bond_state[0] == BOND_TENSION

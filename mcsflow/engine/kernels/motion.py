@@ -10,7 +10,7 @@ import math
 
 from numba import njit, prange
 
-from mcsflow.engine.kernels.forces import _sum_disc
+from mcsflow.engine.kernels.forces import gather_rows
 
 
 @njit(cache=True, inline="always")
@@ -29,12 +29,36 @@ def _bad(vx: float, vy: float, om: float, vmax: float) -> bool:
     return not (v2 <= vmax * vmax) or not math.isfinite(om)
 
 
+@njit(cache=True, inline="always")
+def _advance(k, fx, fy, tq, m, inertia, alpha, dt, x, y, th, vx, vy, om):
+    """One damped centred-difference step of rigid body k (a disc or a clump), in place.
+
+    (fx, fy, tq): total force [N] (gravity included) and torque [N m]; m [kg], inertia [kg m²];
+    the arrays x, y, th (at t → t + Δt) and vx, vy, om (at t − Δt/2 → t + Δt/2) are updated at
+    row k; returns the new (x, y, θ, vx, vy, ω).
+    """
+    vxk = vx[k] + _damp(fx, vx[k], alpha) / m * dt
+    vyk = vy[k] + _damp(fy, vy[k], alpha) / m * dt
+    omk = om[k] + _damp(tq, om[k], alpha) / inertia * dt
+    vx[k] = vxk
+    vy[k] = vyk
+    om[k] = omk
+    xk = x[k] + vxk * dt
+    yk = y[k] + vyk * dt
+    thk = th[k] + omk * dt
+    x[k] = xk
+    y[k] = yk
+    th[k] = thk
+    return xk, yk, thk, vxk, vyk, omk
+
+
 @njit(cache=True, parallel=True)
 def move_discs(D, P, WC, B, n, dt, alpha, gx, gy, vmax, nchunk, bad, disp):
     """Gather the forces of the last step per disc, then advance the free discs (clump < 0).
 
     ``bad[c]`` = first runaway disc of chunk c or -1; ``disp[c]`` = largest squared
-    displacement since the last neighbour rebuild in chunk c [m²].
+    displacement since the last neighbour rebuild in chunk c [m²]. The arrays are taken out of
+    the bundle first (see ``forces``: namedtuple fields in a prange body).
     """
     d_x = D.x
     d_y = D.y
@@ -50,52 +74,19 @@ def move_discs(D, P, WC, B, n, dt, alpha, gx, gy, vmax, nchunk, bad, disp):
     d_tq = D.tq
     d_xref = D.xref
     d_yref = D.yref
-    p_ptr = P.ptr
-    p_fx = P.fx
-    p_fy = P.fy
-    p_ti = P.ti
-    p_tj = P.tj
-    p_in_ptr = P.in_ptr
-    p_in_idx = P.in_idx
-    wc_ptr = WC.ptr
-    wc_fx = WC.fx
-    wc_fy = WC.fy
-    wc_tq = WC.tq
-    b_fx = B.fx
-    b_fy = B.fy
-    b_ti = B.ti
-    b_tj = B.tj
-    b_adj_ptr = B.adj_ptr
-    b_adj = B.adj
     for c in prange(nchunk):
         lo = c * n // nchunk
         hi = (c + 1) * n // nchunk
+        gather_rows(lo, hi, P, WC, B, d_fx, d_fy, d_tq)
         b = -1
         dmax = 0.0
         for i in range(lo, hi):
-            fxc, fyc, tqc = _sum_disc(i, p_ptr, p_fx, p_fy, p_ti, p_in_ptr, p_in_idx, p_tj,
-                                      b_adj_ptr, b_adj, b_fx, b_fy, b_ti, b_tj, wc_ptr, wc_fx,
-                                      wc_fy, wc_tq)  # fmt: skip
-            d_fx[i] = fxc
-            d_fy[i] = fyc
-            d_tq[i] = tqc
             if d_clump[i] >= 0:
                 continue
             m = d_m[i]
-            fx = _damp(fxc + m * gx, d_vx[i], alpha)
-            fy = _damp(fyc + m * gy, d_vy[i], alpha)
-            tq = _damp(tqc, d_om[i], alpha)
-            vx = d_vx[i] + fx / m * dt
-            vy = d_vy[i] + fy / m * dt
-            om = d_om[i] + tq / d_inertia[i] * dt
-            d_vx[i] = vx
-            d_vy[i] = vy
-            d_om[i] = om
-            x = d_x[i] + vx * dt
-            y = d_y[i] + vy * dt
-            d_x[i] = x
-            d_y[i] = y
-            d_th[i] += om * dt
+            x, y, _, vx, vy, om = _advance(i, d_fx[i] + m * gx, d_fy[i] + m * gy, d_tq[i], m,
+                                           d_inertia[i], alpha, dt, d_x, d_y, d_th, d_vx, d_vy,
+                                           d_om)  # fmt: skip
             ex = x - d_xref[i]
             ey = y - d_yref[i]
             dmax = max(dmax, ex * ex + ey * ey)
@@ -135,33 +126,17 @@ def move_clumps(D, C, dt, alpha, gx, gy, vmax, bad, disp):
     c_mem = C.mem
     c_dx = C.dx
     c_dy = C.dy
-    nc = c_x.shape[0]
-    for k in prange(nc):
+    for k in prange(c_x.shape[0]):
         fx = c_m[k] * gx
         fy = c_m[k] * gy
         tq = 0.0
-        X = c_x[k]
-        Y = c_y[k]
         for q in range(c_ptr[k], c_ptr[k + 1]):
             d = c_mem[q]
             fx += d_fx[d]
             fy += d_fy[d]
-            tq += d_tq[d] + (d_x[d] - X) * d_fy[d] - (d_y[d] - Y) * d_fx[d]
-        fx = _damp(fx, c_vx[k], alpha)
-        fy = _damp(fy, c_vy[k], alpha)
-        tq = _damp(tq, c_om[k], alpha)
-        vx = c_vx[k] + fx / c_m[k] * dt
-        vy = c_vy[k] + fy / c_m[k] * dt
-        om = c_om[k] + tq / c_inertia[k] * dt
-        c_vx[k] = vx
-        c_vy[k] = vy
-        c_om[k] = om
-        X += vx * dt
-        Y += vy * dt
-        th = c_th[k] + om * dt
-        c_x[k] = X
-        c_y[k] = Y
-        c_th[k] = th
+            tq += d_tq[d] + (d_x[d] - c_x[k]) * d_fy[d] - (d_y[d] - c_y[k]) * d_fx[d]
+        X, Y, th, vx, vy, om = _advance(k, fx, fy, tq, c_m[k], c_inertia[k], alpha, dt, c_x, c_y,
+                                        c_th, c_vx, c_vy, c_om)  # fmt: skip
         cs = math.cos(th)
         sn = math.sin(th)
         b = -1
@@ -170,16 +145,20 @@ def move_clumps(D, C, dt, alpha, gx, gy, vmax, bad, disp):
             d = c_mem[q]
             rx = cs * c_dx[q] - sn * c_dy[q]
             ry = sn * c_dx[q] + cs * c_dy[q]
-            d_x[d] = X + rx
-            d_y[d] = Y + ry
-            ex = d_x[d] - d_xref[d]
-            ey = d_y[d] - d_yref[d]
+            x = X + rx
+            y = Y + ry
+            d_x[d] = x
+            d_y[d] = y
+            ex = x - d_xref[d]
+            ey = y - d_yref[d]
             dmax = max(dmax, ex * ex + ey * ey)
-            d_vx[d] = vx - om * ry
-            d_vy[d] = vy + om * rx
+            dvx = vx - om * ry
+            dvy = vy + om * rx
+            d_vx[d] = dvx
+            d_vy[d] = dvy
             d_om[d] = om
             d_th[d] = th
-            if b < 0 and _bad(d_vx[d], d_vy[d], om, vmax):
+            if b < 0 and _bad(dvx, dvy, om, vmax):
                 b = d
         bad[k] = b
         disp[k] = dmax

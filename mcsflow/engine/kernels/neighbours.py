@@ -137,6 +137,18 @@ def pairs_within(x, y, r, clump, mul, add):
     return pi, pj
 
 
+@njit(cache=True, inline="always")
+def _wall_in_reach(d, w, D, W, skin):
+    """Wall w is active and its nearest point is closer than R_d + skin to disc d's centre."""
+    if W.active[w] == 0:
+        return False
+    qx, qy = closest_on_segment(D.x[d], D.y[d], W.x0[w], W.y0[w], W.x1[w], W.y1[w])
+    dx = D.x[d] - qx
+    dy = D.y[d] - qy
+    cut = D.r[d] + skin
+    return dx * dx + dy * dy < cut * cut
+
+
 @njit(cache=True)
 def _count_wall(D, W, n, skin, counts):
     nw = W.x0.shape[0]
@@ -144,13 +156,7 @@ def _count_wall(D, W, n, skin, counts):
     for d in range(n):
         c = 0
         for w in range(nw):
-            if W.active[w] == 0:
-                continue
-            qx, qy = closest_on_segment(D.x[d], D.y[d], W.x0[w], W.y0[w], W.x1[w], W.y1[w])
-            dx = D.x[d] - qx
-            dy = D.y[d] - qy
-            cut = D.r[d] + skin
-            if dx * dx + dy * dy < cut * cut:
+            if _wall_in_reach(d, w, D, W, skin):
                 c += 1
         counts[d] = c
         tot += c
@@ -204,13 +210,7 @@ def rebuild(D, W, P, WC, iv, n, skin, rmax, p, npairs_old, nwc_old):
     for d in range(n):
         if wcounts[d] > 0:
             for w in range(nw):
-                if W.active[w] == 0:
-                    continue
-                qx, qy = closest_on_segment(D.x[d], D.y[d], W.x0[w], W.y0[w], W.x1[w], W.y1[w])
-                dx = D.x[d] - qx
-                dy = D.y[d] - qy
-                cut = D.r[d] + skin
-                if dx * dx + dy * dy < cut * cut:
+                if _wall_in_reach(d, w, D, W, skin):
                     WC.d[k] = d
                     WC.w[k] = w
                     fs = 0.0
@@ -259,12 +259,7 @@ def needs_rebuild(D, W, n, half_skin):
         dy = D.y[i] - D.yref[i]
         if dx * dx + dy * dy > h2:
             return True
-    for w in range(W.x0.shape[0]):
-        dx = W.x0[w] - W.xref[w]
-        dy = W.y0[w] - W.yref[w]
-        if dx * dx + dy * dy > h2:
-            return True
-    return False
+    return walls_moved(W, h2)
 
 
 @njit(cache=True)

@@ -1,10 +1,10 @@
 """The fused step loop: one compiled call advances a block of steps.
 
 Order of work inside step s (PFC cycle: law of motion, then force-displacement):
-1. buffer high-water check (returns before any change), 2. per-disc gather of the forces of
-step s − 1 fused with the motion of discs and clumps (local damping), walls translate,
-NaN/runaway check, 3. neighbour rebuild when a disc or wall moved more than half the skin,
-4. linear contacts, wall contacts and parallel bonds in one parallel pass (history
+1. buffer high-water check (returns before any change), 2. per chunk of discs, the gather of
+the forces of step s − 1 and the motion of those discs, then clumps (local damping), walls
+translate, NaN/runaway check, 3. neighbour rebuild when a disc or wall moved more than half
+the skin, 4. linear contacts, wall contacts and parallel bonds in one parallel pass (history
 double-buffered), 5. cracks and AE tap entries (serial, rare), 6. AE tap rows,
 7. commit (flip the history row, step += 1).
 A block can stop early with a status (see ``layout``); the Python layer answers and calls again,
@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from mcsflow.engine.kernels import layout as L
-from mcsflow.engine.kernels.forces import bond_pass, force_pass, gather, pair_pass, wall_pass
+from mcsflow.engine.kernels.forces import force_pass, gather
 from mcsflow.engine.kernels.motion import first_bad, move_clumps, move_discs, move_walls
 from mcsflow.engine.kernels.neighbours import needs_rebuild, rebuild, walls_moved
 from mcsflow.engine.kernels.taps import process_cracks, relink_taps, write_taps
@@ -31,9 +31,9 @@ def compute_forces(D, W, P, WC, B, K, iv, fp, dt_incr):
     nb = B.i.shape[0]
     p = iv[L.IV_PARITY]
     chunk_breaks = np.zeros(L.NCHUNK, dtype=np.int64)
-    pair_pass(D, P, K, iv[L.IV_NPAIRS], dt_incr, p, L.NCHUNK)
-    wall_pass(D, W, WC, K, iv[L.IV_NWC], dt_incr, p, L.NCHUNK)
-    bond_pass(D, B, nb, dt_incr, p, L.NCHUNK, chunk_breaks)
+    force_pass(
+        D, W, P, WC, B, K, iv[L.IV_NPAIRS], iv[L.IV_NWC], nb, dt_incr, p, L.NCHUNK, chunk_breaks
+    )
     for b in range(nb):
         B.brk[b] = 0
     gather(D, P, WC, B, n, L.NCHUNK)

@@ -16,17 +16,39 @@ from mcsflow.engine.kernels.contact_wall import closest_on_segment
 
 
 @njit(cache=True, inline="always")
-def contact_on(s, o, D, W, P, WC, B):
-    """Total force (fx, fy) [N] on disc s from its contact with o and the contact point (cx, cy).
+def pair_point(lo, hi, d_x, d_y, d_r):
+    """Contact point c = x_lo + (R_lo + g/2) n [m] of discs lo < hi (gap g, n from lo to hi)."""
+    dx = d_x[hi] - d_x[lo]
+    dy = d_y[hi] - d_y[lo]
+    d = math.sqrt(dx * dx + dy * dy)
+    a = (d_r[lo] + 0.5 * (d - d_r[lo] - d_r[hi])) / d
+    return d_x[lo] + a * dx, d_y[lo] + a * dy
 
-    ``o >= 0`` is a disc, ``o < 0`` the wall ``-1 - o``. A contact that is open gives zero force
-    (and the point between the surfaces).
+
+@njit(cache=True, inline="always")
+def wall_point(s, w, d_x, d_y, d_r, w_x0, w_y0, w_x1, w_y1):
+    """Contact point [m] of disc s with wall w: R − overlap/2 from the centre toward the wall."""
+    qx, qy = closest_on_segment(d_x[s], d_y[s], w_x0[w], w_y0[w], w_x1[w], w_y1[w])
+    dx = qx - d_x[s]
+    dy = qy - d_y[s]
+    dist = math.sqrt(dx * dx + dy * dy)
+    ov = d_r[s] - dist
+    a = (d_r[s] - 0.5 * ov) / dist if dist > 0.0 else 0.0
+    return d_x[s] + a * dx, d_y[s] + a * dy
+
+
+@njit(cache=True, inline="always")
+def ref_force(s, o, P, WC, B):
+    """Total force (fx, fy) [N] on disc s from its contact with o, found by search.
+
+    ``o >= 0`` is a disc (the listed pair plus every intact bond between them), ``o < 0`` the
+    wall ``-1 - o``. A contact that is open gives zero force.
     """
+    fx = 0.0
+    fy = 0.0
     if o >= 0:
         lo = min(s, o)
         hi = max(s, o)
-        fx = 0.0
-        fy = 0.0
         for k in range(P.ptr[lo], P.ptr[lo + 1]):
             if P.pj[k] == hi:
                 fx += P.fx[k]
@@ -40,29 +62,13 @@ def contact_on(s, o, D, W, P, WC, B):
                 fx += B.fx[b]
                 fy += B.fy[b]
         if s == lo:
-            fx = -fx
-            fy = -fy
-        dx = D.x[hi] - D.x[lo]
-        dy = D.y[hi] - D.y[lo]
-        d = math.sqrt(dx * dx + dy * dy)
-        g = d - D.r[lo] - D.r[hi]
-        a = (D.r[lo] + 0.5 * g) / d
-        return fx, fy, D.x[lo] + a * dx, D.y[lo] + a * dy
+            return -fx, -fy
+        return fx, fy
     w = -1 - o
-    fx = 0.0
-    fy = 0.0
     for k in range(WC.ptr[s], WC.ptr[s + 1]):
         if WC.w[k] == w:
-            fx = WC.fx[k]
-            fy = WC.fy[k]
-            break
-    qx, qy = closest_on_segment(D.x[s], D.y[s], W.x0[w], W.y0[w], W.x1[w], W.y1[w])
-    dx = qx - D.x[s]
-    dy = qy - D.y[s]
-    dist = math.sqrt(dx * dx + dy * dy)
-    ov = D.r[s] - dist
-    a = (D.r[s] - 0.5 * ov) / dist if dist > 0.0 else 0.0
-    return fx, fy, D.x[s] + a * dx, D.y[s] + a * dy
+            return WC.fx[k], WC.fy[k]
+    return fx, fy
 
 
 @njit(cache=True, inline="always")
@@ -95,12 +101,17 @@ def find_links(s, o, P, WC, B):
 @njit(cache=True, inline="always")
 def contact_on_linked(s, o, kp, b, d_x, d_y, d_r, p_fx, p_fy, wc_fx, wc_fy, w_x0, w_y0, w_x1,
                       w_y1, b_state, b_fx, b_fy):  # fmt: skip
-    """:func:`contact_on` with the pair/bond indices known (see :func:`find_links`)."""
+    """Force (fx, fy) [N] on disc s from its contact with o and the contact point (cx, cy) [m].
+
+    ``kp`` / ``b``: the pair or disc-wall contact row and the bond linking them (-1 where none,
+    see :func:`find_links`); ``o >= 0`` is a disc, ``o < 0`` the wall ``-1 - o``. An open
+    contact gives zero force (and the point between the surfaces).
+    """
+    fx = 0.0
+    fy = 0.0
     if o >= 0:
         lo = min(s, o)
         hi = max(s, o)
-        fx = 0.0
-        fy = 0.0
         if kp >= 0:
             fx += p_fx[kp]
             fy += p_fy[kp]
@@ -110,25 +121,13 @@ def contact_on_linked(s, o, kp, b, d_x, d_y, d_r, p_fx, p_fy, wc_fx, wc_fy, w_x0
         if s == lo:
             fx = -fx
             fy = -fy
-        dx = d_x[hi] - d_x[lo]
-        dy = d_y[hi] - d_y[lo]
-        d = math.sqrt(dx * dx + dy * dy)
-        g = d - d_r[lo] - d_r[hi]
-        a = (d_r[lo] + 0.5 * g) / d
-        return fx, fy, d_x[lo] + a * dx, d_y[lo] + a * dy
-    w = -1 - o
-    fx = 0.0
-    fy = 0.0
+        cx, cy = pair_point(lo, hi, d_x, d_y, d_r)
+        return fx, fy, cx, cy
     if kp >= 0:
         fx = wc_fx[kp]
         fy = wc_fy[kp]
-    qx, qy = closest_on_segment(d_x[s], d_y[s], w_x0[w], w_y0[w], w_x1[w], w_y1[w])
-    dx = qx - d_x[s]
-    dy = qy - d_y[s]
-    dist = math.sqrt(dx * dx + dy * dy)
-    ov = d_r[s] - dist
-    a = (d_r[s] - 0.5 * ov) / dist if dist > 0.0 else 0.0
-    return fx, fy, d_x[s] + a * dx, d_y[s] + a * dy
+    cx, cy = wall_point(s, -1 - o, d_x, d_y, d_r, w_x0, w_y0, w_x1, w_y1)
+    return fx, fy, cx, cy
 
 
 @njit(cache=True)
@@ -228,12 +227,9 @@ def process_cracks(D, W, P, WC, B, T, iv, nb, nchunk, chunk_breaks, step, p):
             T.c_i[r] = i
             T.c_j[r] = j
             T.c_mode[r] = B.brk[b]
-            dx = D.x[j] - D.x[i]
-            dy = D.y[j] - D.y[i]
-            d = math.sqrt(dx * dx + dy * dy)
-            a = (D.r[i] + 0.5 * (d - D.r[i] - D.r[j])) / d
-            T.c_x[r] = D.x[i] + a * dx
-            T.c_y[r] = D.y[i] + a * dy
+            cx, cy = pair_point(i, j, D.x, D.y, D.r)
+            T.c_x[r] = cx
+            T.c_y[r] = cy
             T.c_fn[r] = B.fn[q, b]
             T.c_fs[r] = B.fs[q, b]
             T.c_m[r] = B.m[q, b]
@@ -244,7 +240,7 @@ def process_cracks(D, W, P, WC, B, T, iv, nb, nchunk, chunk_breaks, step, p):
                     e0 = iv[5]
                     cnt = _contacts_of(s, D, W, P, WC, B, T.a_other, e0, True)
                     for e in range(e0, e0 + cnt):
-                        fx, fy, _, _ = contact_on(s, T.a_other[e], D, W, P, WC, B)
+                        fx, fy = ref_force(s, T.a_other[e], P, WC, B)
                         kp, bl = find_links(s, T.a_other[e], P, WC, B)
                         T.a_pair[e] = kp
                         T.a_bond[e] = bl
@@ -274,6 +270,7 @@ def process_cracks(D, W, P, WC, B, T, iv, nb, nchunk, chunk_breaks, step, p):
 
 @njit(cache=True, parallel=True)
 def _tap_rows(D, W, P, WC, B, T, nact, base, step):
+    # arrays out of their bundles first (see ``forces``: namedtuple fields in a prange body)
     d_x = D.x
     d_y = D.y
     d_r = D.r
