@@ -26,9 +26,21 @@ def test_disk_full_mid_write_then_resume(
     real = writer_mod._resize_and_fill
     calls = {"n": 0}
 
+    def counting_write(arrays: Any, buf: Any, start: int, stop: int) -> None:
+        calls["n"] += 1
+        return real(arrays, buf, start, stop)
+
+    # how many writes a whole run makes: the disk fills up half-way through them
+    monkeypatch.setattr(writer_mod, "_resize_and_fill", counting_write)
+    args = ["run", str(SMALL_STUDY), "--specimen", str(specimen_store)]
+    res = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "count.zarr")])
+    assert res.exit_code == 0, res.output
+    fail_at = max(2, calls["n"] // 2)
+    calls["n"] = 0
+
     def torn_write(arrays: Any, buf: Any, start: int, stop: int) -> None:
         calls["n"] += 1
-        if calls["n"] < 12:
+        if calls["n"] < fail_at:
             return real(arrays, buf, start, stop)
         half = dict(list(arrays.items())[: len(arrays) // 2])
         real(half, buf, start, stop)  # half the variables land, then the disk is full
@@ -36,9 +48,7 @@ def test_disk_full_mid_write_then_resume(
 
     monkeypatch.setattr(writer_mod, "_resize_and_fill", torn_write)
     out = tmp_path / "full.zarr"
-    res = CliRunner().invoke(
-        app, ["run", str(SMALL_STUDY), "--out", str(out), "--specimen", str(specimen_store)]
-    )
+    res = CliRunner().invoke(app, [*args, "--out", str(out)])
     monkeypatch.undo()
     assert res.exit_code == 2, res.output
     last = res.stderr.strip().splitlines()[-1]
