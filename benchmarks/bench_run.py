@@ -135,9 +135,13 @@ def main() -> None:
     ap.add_argument("--strain-limit", type=float, default=None)
     args = ap.parse_args()
     over: dict[str, object] = {"geometry.scale": args.scale, "engine.threads": args.threads}
-    if args.strain_limit is not None:
+    base = load_study(args.config)
+    if args.strain_limit is not None:  # a short run: keep the monitoring points it reaches
         over["loading.strain_limit"] = args.strain_limit
-    study = load_study(args.config).with_overrides(**over)
+        over["loading.monitoring_strains"] = [
+            e for e in base.loading.monitoring_strains if e < args.strain_limit
+        ]
+    study = base.with_overrides(**over)
     tmp = Path(tempfile.mkdtemp(prefix="bench_run_"))
     try:
         spec_path = args.specimen
