@@ -5,7 +5,6 @@ from __future__ import annotations
 import contextlib
 import logging
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from mcsflow.ae.pipeline import Mapper
@@ -48,51 +47,33 @@ def dask_mapper(workers: int | None = None, scheduler: str | None = None) -> Ite
     from dask.distributed import Client, LocalCluster
 
     logging.getLogger("distributed").setLevel(logging.ERROR)
-    made: dict[str, Any] = {}
-
-    def connect() -> Any:
+    cluster = None
+    try:
         if scheduler:
-            return Client(scheduler, timeout="10s")
-        n = workers if workers is not None else (os.cpu_count() or 1)
-        import dask
+            client = Client(scheduler, timeout="10s")
+        else:
+            n = workers if workers is not None else (os.cpu_count() or 1)
+            import dask
 
-        with dask.config.set({"distributed.nanny.pre-spawn-environ": PRE_SPAWN_ENV}):
-            made["cluster"] = LocalCluster(
-                n_workers=n, silence_logs=logging.CRITICAL, **LOCAL_CLUSTER_KW
-            )
-        return Client(made["cluster"])
-
-    # The cluster starts in the background while the caller does its serial part (reading the
-    # cracks, clustering): worker start-up then costs nothing extra.
-    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mcsflow-dask-start")
-    pending = pool.submit(connect)
-    pool.shutdown(wait=False)
-
-    def get_client() -> Any:
-        try:
-            return pending.result()
-        except (OSError, TimeoutError) as err:
-            raise RunError(
-                f"--scheduler {scheduler}: cannot connect to the Dask scheduler"
-                if scheduler
-                else f"cannot start a local Dask cluster ({err})"
-            ) from err
+            with dask.config.set({"distributed.nanny.pre-spawn-environ": PRE_SPAWN_ENV}):
+                cluster = LocalCluster(
+                    n_workers=n, silence_logs=logging.CRITICAL, **LOCAL_CLUSTER_KW
+                )
+            client = Client(cluster)
+    except (OSError, TimeoutError) as err:
+        if cluster is not None:
+            cluster.close()
+        raise RunError(f"--scheduler {scheduler}: cannot connect to the Dask scheduler") from err
 
     def mapper(fn: Callable[..., Any], items: Sequence[tuple[Any, ...]]) -> list[Any]:
         if not items:
             return []
-        client = get_client()
         futures = [client.submit(fn, *item, pure=False) for item in items]
         return list(client.gather(futures))
 
     try:
         yield mapper
     finally:
-        try:
-            client = pending.result()
-        except (OSError, TimeoutError):
-            client = None
-        if client is not None:
-            client.close()
-        if "cluster" in made:
-            made["cluster"].close()
+        client.close()
+        if cluster is not None:
+            cluster.close()
