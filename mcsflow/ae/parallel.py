@@ -29,9 +29,11 @@ LOCAL_CLUSTER_KW: dict[str, Any] = {
 PRE_SPAWN_ENV: dict[str, str] = {
     "MALLOC_TRIM_THRESHOLD_": str(1 << 28),
     "MALLOC_MMAP_THRESHOLD_": str(1 << 25),
-    "NUMBA_NUM_THREADS": "1",
-    "OMP_NUM_THREADS": "1",
 }
+# (NUMBA_NUM_THREADS / OMP_NUM_THREADS go in the workers' ``env`` only: distributed writes the
+# pre-spawn variables into this process's os.environ, and numba re-reads its environment at every
+# compilation, which then fails with "Cannot set NUMBA_NUM_THREADS ... once the threads have been
+# launched". dask_mapper also restores os.environ after the cluster has started.)
 
 
 @contextlib.contextmanager
@@ -55,10 +57,15 @@ def dask_mapper(workers: int | None = None, scheduler: str | None = None) -> Ite
             n = workers if workers is not None else (os.cpu_count() or 1)
             import dask
 
-            with dask.config.set({"distributed.nanny.pre-spawn-environ": PRE_SPAWN_ENV}):
-                cluster = LocalCluster(
-                    n_workers=n, silence_logs=logging.CRITICAL, **LOCAL_CLUSTER_KW
-                )
+            saved = dict(os.environ)
+            try:
+                with dask.config.set({"distributed.nanny.pre-spawn-environ": PRE_SPAWN_ENV}):
+                    cluster = LocalCluster(
+                        n_workers=n, silence_logs=logging.CRITICAL, **LOCAL_CLUSTER_KW
+                    )
+            finally:
+                os.environ.clear()
+                os.environ.update(saved)
             client = Client(cluster)
     except (OSError, TimeoutError) as err:
         if cluster is not None:
