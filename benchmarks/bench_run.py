@@ -138,6 +138,7 @@ def main() -> None:
     base = load_study(args.config)
     if args.strain_limit is not None:  # a short run: keep the monitoring points it reaches
         over["loading.strain_limit"] = args.strain_limit
+        over["loading.stop_min_strain"] = min(base.loading.stop_min_strain, args.strain_limit)
         over["loading.monitoring_strains"] = [
             e for e in base.loading.monitoring_strains if e < args.strain_limit
         ]

@@ -151,7 +151,8 @@ class CompressionRun:
         out = study.output
         self.every = out.history_every
         self.ckpt_every = max(self.every, (out.checkpoint_every // self.every) * self.every)
-        self.rule = StopRule(study.loading.stop_fraction, study.loading.strain_limit)
+        lc = study.loading
+        self.rule = StopRule(lc.stop_fraction, lc.strain_limit, lc.stop_min_strain)
         self.monitor = MonitoringPoints(study.loading.monitoring_strains)
         self.peak_snapshot: tuple[Any, ...] | None = None
         self.peak_written = -1

@@ -21,6 +21,12 @@ class LoadingConfig(Section):
     stop_fraction: float = Field(
         0.7, gt=0.0, lt=1.0, description="stop after the peak when stress < this * peak [1]"
     )
+    stop_min_strain: float = Field(
+        1.0e-3,
+        ge=0.0,
+        description="the post-peak stop rule is armed only past this axial strain [1]: the platen "
+        "start sends a stress wave whose first maximum would otherwise count as the peak",
+    )
     strain_limit: float = Field(0.01, gt=0.0, lt=0.5, description="stop at this axial strain [1]")
     monitoring_strains: tuple[float, ...] = Field(
         (1.0e-3, 2.0e-3, 3.0e-3, 3.4e-3, 3.6e-3),
@@ -37,4 +43,6 @@ class LoadingConfig(Section):
             raise ValueError("monitoring_strains must be strictly increasing")
         if s and (s[0] <= 0 or s[-1] >= self.strain_limit):
             raise ValueError("monitoring_strains must lie in (0, strain_limit)")
+        if self.stop_min_strain > self.strain_limit:
+            raise ValueError("stop_min_strain must not exceed strain_limit")
         return self

@@ -16,12 +16,16 @@ class StopRule:
     """Stop after the peak once stress < ``fraction`` × peak, or at ``strain_limit``.
 
     The peak is the largest stress seen so far; the first sample after it whose stress is below
-    ``fraction * peak`` fires the rule. ``update`` returns the reason to stop (``"post_peak"`` or
-    ``"strain_limit"``) or ``None``; the state is plain numbers so it checkpoints trivially.
+    ``fraction * peak`` fires the rule, but only once the strain has reached ``min_strain``: the
+    platen start sends a stress wave through the specimen whose first maximum (and the dip after
+    it) would otherwise count as peak and failure on a large specimen. ``update`` returns the
+    reason to stop (``"post_peak"`` or ``"strain_limit"``) or ``None``; the state is plain
+    numbers so it checkpoints trivially.
     """
 
     fraction: float
     strain_limit: float
+    min_strain: float = 0.0
     peak_stress: float = 0.0
     peak_strain: float = 0.0
     peak_step: int = -1
@@ -33,7 +37,11 @@ class StopRule:
             return self.reason
         if stress > self.peak_stress:
             self.peak_stress, self.peak_strain, self.peak_step = stress, strain, step
-        elif self.peak_stress > 0.0 and stress < self.fraction * self.peak_stress:
+        elif (
+            strain >= self.min_strain
+            and self.peak_stress > 0.0
+            and stress < self.fraction * self.peak_stress
+        ):
             self.reason = "post_peak"
         if self.reason is None and strain >= self.strain_limit:
             self.reason = "strain_limit"

@@ -49,3 +49,23 @@ def test_monitoring_points_each_once() -> None:
     assert mp.strain_of("D") == 3.4e-3
     with pytest.raises(ValueError):
         MonitoringPoints((1e-3,), labels=("A", "B"))
+
+
+def test_start_transient_does_not_count_as_failure() -> None:
+    """A platen-start stress wave (early maximum, then a dip) must not stop the test."""
+    strain = np.linspace(0.0, 0.006, 601)
+    stress = 4.8e6 * np.sin(np.pi * strain / 0.0068)
+    early = strain < 2e-4
+    stress[early] = 0.4e6 * np.sin(np.pi * strain[early] / 2e-4) ** 2 + 1e3  # wave, then a dip
+    naive = StopRule(fraction=0.7, strain_limit=0.01)
+    armed = StopRule(fraction=0.7, strain_limit=0.01, min_strain=1e-3)
+    stop_naive = stop_armed = None
+    for k, (e, s) in enumerate(zip(strain, stress, strict=True)):
+        if stop_naive is None and naive.update(k, e, s):
+            stop_naive = e
+        if stop_armed is None and armed.update(k, e, s):
+            stop_armed = e
+    assert stop_naive is not None and stop_naive < 2e-4  # the naive rule stops on the wave
+    assert armed.reason == "post_peak"
+    assert armed.peak_strain == pytest.approx(0.0034, abs=1e-5)
+    assert stop_armed is not None and stop_armed > armed.peak_strain
