@@ -89,8 +89,7 @@ def register(app: typer.Typer) -> None:
         from mcsflow.config import load_study
 
         study = load_study(config)
-        if scale is not None:
-            study = study.with_overrides(**{"geometry.scale": scale})
+        study = study.with_overrides(**{"geometry.scale": scale})
         summary = resolved_summary(study)
         if as_json:
             print_json(summary)

@@ -81,13 +81,7 @@ def register(app: typer.Typer) -> None:
             raise ConfigError(f"--scale: {scale} is outside (0, 1]")
         if seed is not None and seed < 0:
             raise ConfigError(f"--seed: {seed} must be >= 0")
-        overrides: dict[str, object] = {}
-        if scale is not None:
-            overrides["geometry.scale"] = scale
-        if seed is not None:
-            overrides["study.seed"] = seed
-        if overrides:
-            study = study.with_overrides(**overrides)
+        study = study.with_overrides(**{"geometry.scale": scale, "study.seed": seed})
         spec = build_specimen(study)
         write_specimen_store(spec, out, study.to_json())
         if figures is not None:

@@ -42,20 +42,13 @@ def register(app: typer.Typer) -> None:
             if resume:
                 load_study(config)  # the file must still be valid; the stored config is used
                 study = config_from_store(out)
-                if threads is not None:
-                    study = study.with_overrides(**{"engine.threads": threads})
+                study = study.with_overrides(**{"engine.threads": threads})
                 job = resume_run(study, out, log=log)
             else:
                 study = load_study(config)
-                changes: dict[str, object] = {}
-                if scale is not None:
-                    changes["geometry.scale"] = scale
-                if seed is not None:
-                    changes["study.seed"] = seed
-                if threads is not None:
-                    changes["engine.threads"] = threads
-                if changes:
-                    study = study.with_overrides(**changes)
+                study = study.with_overrides(
+                    **{"geometry.scale": scale, "study.seed": seed, "engine.threads": threads}
+                )
                 job = start_run(study, out, specimen=specimen, overwrite=overwrite, log=log)
         except KeyboardInterrupt:
             typer.echo("interrupted before loading started: no run store kept", err=True)

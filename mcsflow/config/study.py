@@ -55,7 +55,14 @@ class Study(Section):
         return p if p.is_absolute() else Path(self.base_dir) / p
 
     def with_overrides(self, **changes: Any) -> Study:
-        """Return a validated copy with dotted-key overrides, e.g. ``{"geometry.scale": 0.1}``."""
+        """Return a validated copy with dotted-key overrides, e.g. ``{"geometry.scale": 0.1}``.
+
+        ``None`` values are skipped (an option the user did not give), so CLI commands can pass
+        their optional flags straight through.
+        """
+        changes = {k: v for k, v in changes.items() if v is not None}
+        if not changes:
+            return self
         data = self.model_dump(mode="json")
         for dotted, value in changes.items():
             node = data

@@ -71,6 +71,10 @@ def test_overrides_are_validated(tmp_path: Path) -> None:
     assert s.with_overrides(**{"geometry.scale": 0.1}).geometry.scale == 0.1
     with pytest.raises(ConfigError, match=r"geometry\.scale"):
         s.with_overrides(**{"geometry.scale": 2.0})
+    # an option the user did not give (None) changes nothing
+    assert s.with_overrides(**{"geometry.scale": None, "study.seed": None}) is s
+    half = s.with_overrides(**{"geometry.scale": 0.2, "study.seed": None})
+    assert (half.geometry.scale, half.study.seed) == (0.2, s.study.seed)
 
 
 def test_committed_schema_is_fresh() -> None:
