@@ -4,7 +4,8 @@ Usage: ``python benchmarks/bench_generate.py [--scale 1.0] [--repeats 1] [--out 
 Times every stage (PSD, crystals = seed assignment, placement, packing, bonding) and checks the
 counts against the paper (165,244 sand discs and 33,955 seeds, each within 5 % at scale 1,
 scaled by scale² otherwise) and the packing targets (porosity 0.139 ± 0.005, calcite seed-disc
-area 0.031 ± 0.002). Prints one JSON line; exit code 1 if a check fails.
+area 0.031 ± 0.002) and that the final frictional relaxation reached its KE and unbalanced-force
+limits. Prints one JSON line; exit code 1 if a check fails.
 """
 
 from __future__ import annotations
@@ -51,6 +52,7 @@ def main() -> int:
         "calcite_0.031+-0.002": abs(summ["calcite_fraction"] - 0.031) <= 0.002,
         "under_5_min": statistics.median(runs) <= 300.0,
         "seed_assignment_under_2s": spec.attrs["timings"]["crystals"] < 2.0,
+        "relaxed_below_limits": bool(spec.attrs["packing"]["converged"]),
     }
     out = {
         "scale": args.scale,

@@ -4,6 +4,7 @@ Usage::
 
     .venv/bin/python benchmarks/bench_run.py --scale 0.1 [--threads 1] [--repeats 1]
         [--specimen s.zarr] [--config workflows/typical_conditions.toml] [--strain-limit E]
+        [--platen-speed V]
 
 For one specimen (generated once, or ``--specimen``) it runs the study twice per repeat from the
 same relaxed start: with the real :class:`mcsflow.io.RunStore` and with a null store (same run
@@ -133,8 +134,18 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--specimen", type=Path, default=None)
     ap.add_argument("--strain-limit", type=float, default=None)
+    ap.add_argument(
+        "--platen-speed",
+        type=float,
+        default=None,
+        help="override loading.platen_speed [m/s]; e.g. 10x the default reaches cracking at "
+        "scale 1 in a tenth of the steps, with 10x the cracks and tap rows per step (an upper "
+        "bound of the streaming cost of the default run)",
+    )
     args = ap.parse_args()
     over: dict[str, object] = {"geometry.scale": args.scale, "engine.threads": args.threads}
+    if args.platen_speed is not None:
+        over["loading.platen_speed"] = args.platen_speed
     base = load_study(args.config)
     if args.strain_limit is not None:  # a short run: keep the monitoring points it reaches
         over["loading.strain_limit"] = args.strain_limit

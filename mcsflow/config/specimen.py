@@ -66,7 +66,9 @@ class PackingConfig(Section):
         0.005, gt=0.0, description="allowed deviation from the target porosity [1]"
     )
     max_steps: int = Field(
-        20_000, gt=0, description="cap on all genesis steps (growth + servo + relaxation) [1]"
+        20_000,
+        gt=0,
+        description="cap on the frictionless genesis steps (growth + servo + floaters) [1]",
     )
     initial_radius_factor: float = Field(
         0.75,
@@ -105,6 +107,20 @@ class PackingConfig(Section):
         1.0e-2, gt=0.0, description="relaxed when mean unbalanced/mean contact force is below [1]"
     )
     damping: float = Field(0.7, ge=0.0, lt=1.0, description="local damping during genesis [1]")
+    friction: float | None = Field(
+        None,
+        ge=0.0,
+        description="disc-disc friction coefficient during the final relaxation (null: Table 2's "
+        "value per contact class) [1]",
+    )
+    fix_spin: bool = Field(
+        True,
+        description="hold disc rotations during the final relaxation (PFC ball fix spin; with "
+        "free spin the frictional packing creeps by rolling)",
+    )
+    relax_max_steps: int = Field(
+        20_000, gt=0, description="cap on the steps of the final frictional relaxation [1]"
+    )
 
 
 class BondingConfig(Section):

@@ -552,6 +552,13 @@ class Simulation:
         fy = np.bincount(w, weights=-self._wc["fy"][:nwc], minlength=nw)
         return np.stack([fx, fy], axis=1)
 
+    def wall_contact_counts(self) -> I64:
+        """Touching disc contacts of each wall, shape (nw,) (for stiffness-based wall servos)."""
+        nwc = int(self._iv[L.IV_NWC])
+        touch = (self._wc["fx"][:nwc] != 0) | (self._wc["fy"][:nwc] != 0)
+        w = self._wc["w"][:nwc][touch]
+        return np.bincount(w, minlength=self.state.n_walls).astype(np.int64)
+
     def wall_stress(self, lengths: npt.ArrayLike | None = None) -> F64:
         """Normal stress on each wall [Pa], compression +: |F·n| / length (default: its length)."""
         pos = self.wall_positions()

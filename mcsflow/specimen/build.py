@@ -23,7 +23,7 @@ import numpy.typing as npt
 from mcsflow.composition import Composition, composition_from_config
 from mcsflow.errors import ConfigError, InputFileError
 from mcsflow.materials import table_from_config
-from mcsflow.specimen import bonding, crystals, morphology, packing, placement, psd
+from mcsflow.specimen import bonding, crystals, morphology, packing, placement, psd, settle
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -254,6 +254,24 @@ def packing_params(study: Study) -> packing.PackingParams:
     )
 
 
+def settle_params(study: Study) -> settle.SettleParams:
+    """The study's ``[packing]`` section as :class:`~mcsflow.specimen.settle.SettleParams`."""
+    c = study.packing
+    return settle.SettleParams(
+        friction=c.friction,
+        damping=c.damping,
+        ke_ratio=c.ke_ratio,
+        unbalanced_ratio=c.unbalanced_ratio,
+        max_steps=c.relax_max_steps,
+        check_every=c.check_every,
+        safety=study.engine.safety_factor,
+        threads=study.engine.threads,
+        fix_spin=c.fix_spin,
+        stress=c.isotropic_stress,
+        stress_tolerance=c.stress_tolerance,
+    )
+
+
 def build_specimen(
     study: Study, *, scale: float | None = None, seed: int | None = None, pack: bool = True
 ) -> Specimen:
@@ -335,6 +353,32 @@ def build_specimen(
     ns = r_sand.size
     material = np.concatenate([np.zeros(ns, np.int8), np.ones(cs.seed_x.size, np.int8)])
     clump = np.concatenate([np.full(ns, -1, np.int64), cs.seed_crystal])
+    # clump poses after packing: centre and rotation since generation
+    cxn, cyn, th = packer.cx.copy(), packer.cy.copy(), packer.cth.copy()
+
+    # stage 4: frictional relaxation on the engine, walls fixed
+    if pack:
+        t = time.perf_counter()
+        density = np.where(material == 0, study.sand.density, cal.density).astype(np.float64)
+        rel = settle.settle(
+            res.x, res.y, res.radius, material.astype(np.int64), clump, density, res.walls,
+            table, settle_params(study),
+        )  # fmt: skip
+        res.x, res.y, res.contacts, res.walls = rel.x, rel.y, rel.contacts, rel.walls
+        cxn, cyn, th = rel.clump_x, rel.clump_y, th + rel.clump_rotation
+        res.stats["relaxation"] = rel.stats
+        box = (rel.walls[1] - rel.walls[0]) * (rel.walls[3] - rel.walls[2])
+        res.stats["final"] = {
+            **rel.stats["final"],
+            "porosity": float(1.0 - math.pi * np.sum(res.radius**2) / box),
+        }
+        res.stats["converged"] = rel.stats["converged"]
+        nf = ns
+        res.stats["contacts_final"] = [
+            int(v) for v in np.bincount(np.minimum(rel.contacts[:nf], 8), minlength=9)
+        ]
+        res.stats["floaters_left"] = int(np.sum(rel.contacts[:nf] < study.packing.min_contacts))
+        timings["relaxation"] = time.perf_counter() - t
 
     # bonds
     t = time.perf_counter()
@@ -343,12 +387,15 @@ def build_specimen(
         study.bonding.gap_ratio, study.bonding.strength_floor, rng,
     )  # fmt: skip
     timings["bonding"] = time.perf_counter() - t
+    degree = np.bincount(np.concatenate([bonds.i, bonds.j]), minlength=res.x.size)[:ns]
+    res.stats["bonds_per_sand_disc"] = [
+        int(v) for v in np.bincount(np.minimum(degree, 8), minlength=9)
+    ]
 
     # crystal table: morphology of the polygons (moved rigidly with their clumps) + baseline
     polys = cs.polygons
     counts = cs.seed_counts()
     start = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
-    cxn, cyn, th = packer.cx, packer.cy, packer.cth
     # clump centre before packing = mean seed position at generation
     cx0 = np.bincount(cs.seed_crystal, cs.seed_x, minlength=cs.n_crystals) / counts
     cy0 = np.bincount(cs.seed_crystal, cs.seed_y, minlength=cs.n_crystals) / counts
@@ -402,7 +449,10 @@ def build_specimen(
         "baseline_morphology": base.summary(),
         "timings": timings,
         "seconds": seconds,
-        "genesis_engine": "builtin frictionless genesis DEM (mcsflow.specimen.relax)",
+        "genesis_engine": (
+            "builtin frictionless genesis DEM (mcsflow.specimen.relax), then frictional "
+            "relaxation on mcsflow.engine (mcsflow.specimen.settle)"
+        ),
     }
     return Specimen(
         x=res.x,

@@ -1,7 +1,7 @@
 """Dense packing in the vessel (Potyondy & Cundall genesis, steps 1-3 and the final relaxation).
 
-Stages, all on the built-in genesis DEM (:mod:`mcsflow.specimen.relax`; frictionless walls and
-discs, rigid crystals, local damping):
+Stages 1-3 on the built-in genesis DEM (:mod:`mcsflow.specimen.relax`; frictionless walls and
+discs, rigid crystals, local damping), stage 4 on the engine:
 
 1. **radius growth**: sand discs placed at reduced radii f·R grow linearly to R over
    ``growth_steps`` steps with the walls fixed at the vessel, so the porosity reaches the target
@@ -14,16 +14,18 @@ discs, rigid crystals, local damping):
 3. **floaters**: sand discs with fewer than ``min_contacts`` contacts are grown just enough to
    touch their ``min_contacts``-th nearest neighbour (if that needs at most
    ``floater_max_growth`` of the radius), then the servo cycles again (``floater_rounds`` times);
-4. **relaxation**: cycle with the servo on until KE / strain energy < ``ke_ratio`` and mean
-   unbalanced force / mean contact force < ``unbalanced_ratio``, or ``max_steps`` in total.
-   Free discs without contacts (rattlers) get their velocity zeroed at every check (local
-   damping cannot slow a force-free disc).
+   then cycling with the servo goes on for the rest of the ``max_steps`` budget;
+4. **relaxation** with friction, on the engine: :mod:`mcsflow.specimen.settle` (the
+   frictionless packing has no static equilibrium at σ0, see there).
+
+Free discs without contacts (rattlers) get their velocity zeroed at every check (local damping
+cannot slow a force-free disc).
 
 Also here, not used by :func:`pack` yet: a FIRE minimiser at fixed radii and walls
 (:meth:`GenesisPacker.minimise`, :meth:`GenesisPacker.relax_fixed`) and a radius servo with the
 walls fixed (:meth:`GenesisPacker.install_stress`). At 0.05 MPa the frictionless packing has no
 static equilibrium near the servo's state (it keeps compacting, see docs/specimen.md), so neither
-procedure converges there without genesis friction.
+procedure converges there; stage 4 therefore runs with friction on the engine.
 """
 
 from __future__ import annotations
@@ -430,7 +432,11 @@ def contact_histogram(packer: GenesisPacker, upto: int = 8) -> list[int]:
 
 
 def pack(packer: GenesisPacker, r_final: F64) -> PackingResult:
-    """Run stages 1-4 on ``packer`` (sand radii grow to ``r_final``) and collect the result."""
+    """Run the frictionless stages 1-3 on ``packer`` (sand radii grow to ``r_final``).
+
+    The final relaxation (stage 4) is :func:`mcsflow.specimen.settle.settle` on the engine, with
+    friction; ``stats["handoff"]`` is the state handed over to it (after frictionless cycling with
+    the servo for the rest of the ``max_steps`` budget)."""
     p = packer.p
     stats: dict[str, Any] = {}
     budget = p.max_steps
@@ -454,18 +460,17 @@ def pack(packer: GenesisPacker, r_final: F64) -> PackingResult:
         used = packer.cycle_until(max(budget // 4, p.check_every), stress=True, ke_only=True)
         budget -= used
     stats["floater_rounds"] = floaters
-    packer.cycle_until(max(budget, p.check_every), stress=True)
-    final = packer.measures()
-    nf = packer.n_free
-    stats["final"] = final
+    stats["after_floaters"] = packer.measures()
     stats["contacts_after_floaters"] = contact_histogram(packer)
-    stats["floaters_left"] = int(np.sum(packer.ncont[:nf] < p.min_contacts))
+    # frictionless cycling with the servo on for the rest of the budget: the packing never comes
+    # to rest here (it creeps), but the further it has settled, the smaller the imbalance the
+    # frictional stage 4 inherits (scale 0.3: without this cycling, the wall stress rose from
+    # 45 to 130 kPa at fixed walls during stage 4; with it, it stays at 49-61 kPa)
+    packer.cycle_until(max(budget, p.check_every), stress=True)
+    stats["handoff"] = packer.measures()
     stats["steps"] = packer.steps
     stats["rebuilds"] = packer.rebuilds
     stats["timestep"] = packer.dt
-    stats["converged"] = bool(
-        final["ke_ratio"] < p.ke_ratio and final["unbalanced_ratio"] < p.unbalanced_ratio
-    )
     return PackingResult(
         x=packer.x.copy(),
         y=packer.y.copy(),

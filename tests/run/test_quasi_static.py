@@ -1,6 +1,12 @@
 """Quasi-static check (issue 5, item 7): halving the platen speed moves σ_p, E₅₀ (secant at 50 %
 of the peak, :mod:`mcsflow.loading.response`) and ε_p by less than 3 % at the default speed, on
-the small specimen run to its post-peak stop. Slow: the half-speed run takes twice the steps."""
+the scale-0.1 specimen (5 mm × 10 mm, ~2,000 discs) run to its post-peak stop.
+
+Why scale 0.1 and not the 3 × 6 mm test specimen: with ~720 discs the peak is set by a handful of
+bonds, and the crack sequence is chaotic — the same specimen at 0.1 / 0.05 / 0.025 / 0.0125 m/s
+gave σ_p 4.87 / 5.17 / 5.52 / 5.30 MPa (not monotone: realisation noise of ±4 %, not a rate
+effect), while two other seeds moved by 0.6 % and 0.1 %. Measured speed sweeps: docs/run.md.
+Slow: two runs of ~27,000 and ~54,000 steps."""
 
 from __future__ import annotations
 
@@ -16,18 +22,27 @@ TOLERANCE = 0.03
 
 
 @pytest.mark.slow
-def test_halving_the_platen_speed_changes_little(tmp_path: Path, specimen_store: Path) -> None:
+def test_halving_the_platen_speed_changes_little(tmp_path: Path) -> None:
+    geometry = {"scale": 0.1}
+    gen = study_variant(tmp_path, "gen", geometry=geometry)
+    spec = tmp_path / "specimen.zarr"
+    proc = run_cli("generate", gen, "--out", spec)
+    assert proc.returncode == 0, proc.stderr
     got = {}
     for speed in (0.05, 0.025):
         cfg = study_variant(
-            tmp_path, f"v{speed}", loading={"platen_speed": speed, "strain_limit": 0.02}
+            tmp_path,
+            f"v{speed}",
+            geometry=geometry,
+            loading={"platen_speed": speed, "strain_limit": 0.02},
         )
         out = tmp_path / f"v{speed}.zarr"
-        proc = run_cli("run", cfg, "--out", out, "--specimen", specimen_store, "--json")
+        proc = run_cli("run", cfg, "--out", out, "--specimen", spec, "--json")
         assert proc.returncode == 0, proc.stderr
         h = open_group(out, "history").load()
         got[speed] = macro_response(h["strain"].values, h["stress"].values)
     a, b = got[0.05], got[0.025]
+    assert a.peak_stress > 1e6  # both runs reached a real peak, not the platen start
     changes = {
         "peak_stress": abs(b.peak_stress - a.peak_stress) / a.peak_stress,
         "e50": abs(b.e50 - a.e50) / a.e50,

@@ -42,6 +42,14 @@ def test_isotropic_stress_installed(spec: Specimen) -> None:
     assert spec.attrs["packing"]["after_growth"]["porosity"] == pytest.approx(0.139, abs=0.005)
 
 
+def test_relaxed_to_static_equilibrium(spec: Specimen) -> None:
+    # stage 4 (friction, fixed spin, walls still) ends below both limits of the config
+    pk = spec.attrs["packing"]
+    assert pk["converged"] is True
+    assert pk["final"]["ke_ratio"] < 1e-4 and pk["final"]["unbalanced_ratio"] < 1e-2
+    assert pk["relaxation"]["start"]["unbalanced_ratio"] > 1e-2  # the hand-off was not static
+
+
 def test_porosity_target_at_isotropic_stress(spec: Specimen) -> None:
     # away from the walls' boundary layer (which is 10x more of the box at scale 0.1 than at 1)
     assert abs(spec.interior_porosity() - 0.139) <= 0.005
