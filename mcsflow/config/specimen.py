@@ -119,7 +119,10 @@ class PackingConfig(Section):
         "free spin the frictional packing creeps by rolling)",
     )
     relax_max_steps: int = Field(
-        20_000, gt=0, description="cap on the steps of the final frictional relaxation [1]"
+        4_000,
+        gt=0,
+        description="cap on the steps of the final frictional relaxation; if it does not reach "
+        "the limits by then the frictionless hand-off state is kept [1]",
     )
 
 

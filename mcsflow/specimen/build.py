@@ -364,20 +364,24 @@ def build_specimen(
             res.x, res.y, res.radius, material.astype(np.int64), clump, density, res.walls,
             table, settle_params(study),
         )  # fmt: skip
-        res.x, res.y, res.contacts, res.walls = rel.x, rel.y, rel.contacts, rel.walls
-        cxn, cyn, th = rel.clump_x, rel.clump_y, th + rel.clump_rotation
         res.stats["relaxation"] = rel.stats
-        box = (rel.walls[1] - rel.walls[0]) * (rel.walls[3] - rel.walls[2])
+        # the relaxed state replaces the hand-off only when it reached the limits (at scale 1
+        # the wall stress drifts out of the servo tolerance before it does: docs/specimen.md)
+        rel.stats["kept"] = bool(rel.stats["converged"])
+        if rel.stats["kept"]:
+            res.x, res.y, res.contacts, res.walls = rel.x, rel.y, rel.contacts, rel.walls
+            cxn, cyn, th = rel.clump_x, rel.clump_y, th + rel.clump_rotation
+        box = (res.walls[1] - res.walls[0]) * (res.walls[3] - res.walls[2])
         res.stats["final"] = {
-            **rel.stats["final"],
+            **(rel.stats["final"] if rel.stats["kept"] else res.stats["handoff"]),
             "porosity": float(1.0 - math.pi * np.sum(res.radius**2) / box),
         }
         res.stats["converged"] = rel.stats["converged"]
         nf = ns
         res.stats["contacts_final"] = [
-            int(v) for v in np.bincount(np.minimum(rel.contacts[:nf], 8), minlength=9)
+            int(v) for v in np.bincount(np.minimum(res.contacts[:nf], 8), minlength=9)
         ]
-        res.stats["floaters_left"] = int(np.sum(rel.contacts[:nf] < study.packing.min_contacts))
+        res.stats["floaters_left"] = int(np.sum(res.contacts[:nf] < study.packing.min_contacts))
         timings["relaxation"] = time.perf_counter() - t
 
     # bonds

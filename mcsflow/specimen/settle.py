@@ -64,7 +64,7 @@ class SettleParams:
     damping: float = 0.7
     ke_ratio: float = 1.0e-4
     unbalanced_ratio: float = 1.0e-2
-    max_steps: int = 20_000
+    max_steps: int = 4_000
     check_every: int = 200
     safety: float = 0.8
     threads: int = 0
@@ -74,6 +74,7 @@ class SettleParams:
     stress_tolerance: float = 0.5
     servo_steps: int = 1000
     servo_every: int = 10
+    servo_relief: float = 1.0
 
 
 @dataclass(slots=True)
@@ -154,8 +155,8 @@ def _servo(sim: Any, params: SettleParams, eps: float) -> None:
     xl, xr, yb, yt = _box(sim)
     sx, sy = _pair_stresses(sim)
     s0 = params.stress
-    ex = min(max((s0 - sx) / s0, -1.0), 1.0)
-    ey = min(max((s0 - sy) / s0, -1.0), 1.0)
+    ex = min(max((s0 - sx) / s0, -params.servo_relief), 1.0)
+    ey = min(max((s0 - sy) / s0, -params.servo_relief), 1.0)
     rate = eps / (params.servo_steps * sim.dt)
     vx, vy = ex * rate * 0.5 * (xr - xl), ey * rate * 0.5 * (yt - yb)
     sim.set_wall_velocity(0, vx, 0.0)
