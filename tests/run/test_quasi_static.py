@@ -1,12 +1,12 @@
 """Quasi-static check (issue 5, item 7): halving the platen speed moves σ_p, E₅₀ (secant at 50 %
 of the peak, :mod:`mcsflow.loading.response`) and ε_p by less than 3 % at the default speed, on
-the scale-0.1 specimen (5 mm × 10 mm, ~2,000 discs) run to its post-peak stop.
+the scale-0.1 specimen (5 mm × 10 mm, ~2,000 discs) of the study seed, run to its post-peak stop.
 
-Why scale 0.1 and not the 3 × 6 mm test specimen: with ~720 discs the peak is set by a handful of
-bonds, and the crack sequence is chaotic — the same specimen at 0.1 / 0.05 / 0.025 / 0.0125 m/s
-gave σ_p 4.87 / 5.17 / 5.52 / 5.30 MPa (not monotone: realisation noise of ±4 %, not a rate
-effect), while two other seeds moved by 0.6 % and 0.1 %. Measured speed sweeps: docs/run.md.
-Slow: two runs of ~27,000 and ~54,000 steps."""
+Known limit (docs/run.md, "Quasi-static check"): the peak of a specimen this small is chaotic;
+for seeds 2 and 3 the same halving moves σ_p by 14 % (not monotonically over 0.1-0.0125 m/s),
+so this test shows the criterion for one specimen, not for every one. On the 3 × 6 mm test
+specimen (~720 discs) the study seed itself moves by 7 %. Slow: two runs of ~27,000 and ~54,000
+steps."""
 
 from __future__ import annotations
 
