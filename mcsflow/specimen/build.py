@@ -370,6 +370,7 @@ def build_specimen(
         rel.stats["kept"] = bool(rel.stats["converged"])
         if rel.stats["kept"]:
             res.x, res.y, res.contacts, res.walls = rel.x, rel.y, rel.contacts, rel.walls
+            res.radius = rel.radius
             cxn, cyn, th = rel.clump_x, rel.clump_y, th + rel.clump_rotation
         box = (res.walls[1] - res.walls[0]) * (res.walls[3] - res.walls[2])
         res.stats["final"] = {

@@ -83,6 +83,7 @@ class SettleResult:
 
     x: F64
     y: F64
+    radius: F64
     walls: F64
     clump_x: F64
     clump_y: F64
@@ -139,6 +140,22 @@ def mean_overlap(sim: Any) -> float:
     return float(np.mean(ov)) if ov.size else 0.0
 
 
+def contact_pressure(sim: Any) -> float:
+    """Mean pressure of the disc-disc contact forces in the box [Pa]: p = Σ f·l / (2 A t),
+    l the branch vector between the centres (Love-Weber average stress, isotropic part).
+
+    Equal to the wall stress in a packing at rest; at scale 1 the frictionless hand-off holds
+    362 kPa inside (553 kPa in the central quarter) against 55 kPa at the walls (docs/specimen.md).
+    """
+    st = sim.state
+    c = sim.contacts()
+    disc = c["j"] >= 0
+    i, j = c["i"][disc], c["j"][disc]
+    work = c["fx"][disc] * (st.x[i] - st.x[j]) + c["fy"][disc] * (st.y[i] - st.y[j])
+    xl, xr, yb, yt = _box(sim)
+    return float(np.sum(work) / (2.0 * (xr - xl) * (yt - yb)))
+
+
 def _measure(sim: Any) -> dict[str, float]:
     se = sim.strain_energy()
     sx, sy = _pair_stresses(sim)
@@ -147,6 +164,7 @@ def _measure(sim: Any) -> dict[str, float]:
         "unbalanced_ratio": float(sim.unbalanced_force_ratio()),
         "stress_x": sx,
         "stress_y": sy,
+        "contact_pressure": contact_pressure(sim),
     }
 
 
@@ -265,6 +283,7 @@ def settle(
     return SettleResult(
         x=st.x.copy(),
         y=st.y.copy(),
+        radius=st.radius.copy(),
         walls=np.array(_box(sim)),
         clump_x=st.clump_x.copy(),
         clump_y=st.clump_y.copy(),

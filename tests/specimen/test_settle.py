@@ -83,3 +83,20 @@ def test_settle_is_deterministic(servoed: GenesisPacker) -> None:
     b = _settle(servoed, max_steps=600)
     assert np.array_equal(a.x, b.x) and np.array_equal(a.y, b.y)
     assert a.stats["steps"] == b.stats["steps"]
+
+
+def test_contact_pressure_of_a_squeezed_pair() -> None:
+    from mcsflow.engine import DemState, Simulation
+    from mcsflow.specimen.settle import contact_pressure
+
+    r, ov = 1e-4, 1e-7
+    d = 2 * r - ov
+    st = DemState.from_arrays([0.0, d], [0.0, 0.0], [r, r])
+    box = 2e-3
+    st.add_wall(-box / 2, -box / 2, -box / 2, box / 2)
+    st.add_wall(box / 2, box / 2, box / 2, -box / 2)
+    st.add_wall(box / 2, -box / 2, -box / 2, -box / 2)
+    st.add_wall(-box / 2, box / 2, box / 2, box / 2)
+    sim = Simulation(st, load_table(), damping=0.0, threads=1, taps=False)
+    k = 2 * r * load_table()["sand_sand"].emod / (2 * r)  # k_n = 2 min(R) E* / (R1 + R2)
+    assert contact_pressure(sim) == pytest.approx(k * ov * d / (2 * box * box), rel=1e-9)
