@@ -100,3 +100,23 @@ def test_contact_pressure_of_a_squeezed_pair() -> None:
     sim = Simulation(st, load_table(), damping=0.0, threads=1, taps=False)
     k = 2 * r * load_table()["sand_sand"].emod / (2 * r)  # k_n = 2 min(R) E* / (R1 + R2)
     assert contact_pressure(sim) == pytest.approx(k * ov * d / (2 * box * box), rel=1e-9)
+
+
+def test_unconverged_relaxation_keeps_the_hand_off() -> None:
+    from pathlib import Path
+
+    from mcsflow.config import load_study
+    from mcsflow.specimen.build import build_specimen
+
+    root = Path(__file__).resolve().parents[2]
+    study = load_study(root / "tests/run/small_study.toml").with_overrides(
+        **{"packing.relax_max_steps": 1, "packing.check_every": 1}
+    )
+    spec = build_specimen(study)
+    pk = spec.attrs["packing"]
+    assert pk["relaxation"]["steps"] == 1
+    assert pk["converged"] is False and pk["relaxation"]["kept"] is False
+    # the stored state is the frictionless hand-off: its measures, walls and porosity
+    for k in ("ke_ratio", "unbalanced_ratio", "stress_x", "stress_y"):
+        assert pk["final"][k] == pk["handoff"][k]
+    assert pk["final"]["porosity"] == pytest.approx(pk["handoff"]["porosity"], rel=1e-12)
