@@ -378,11 +378,8 @@ def build_specimen(
             "porosity": float(1.0 - math.pi * np.sum(res.radius**2) / box),
         }
         res.stats["converged"] = rel.stats["converged"]
-        nf = ns
-        res.stats["contacts_final"] = [
-            int(v) for v in np.bincount(np.minimum(res.contacts[:nf], 8), minlength=9)
-        ]
-        res.stats["floaters_left"] = int(np.sum(res.contacts[:nf] < study.packing.min_contacts))
+        res.stats["contacts_final"] = packing.count_histogram(res.contacts[:ns])
+        res.stats["floaters_left"] = int(np.sum(res.contacts[:ns] < study.packing.min_contacts))
         timings["relaxation"] = time.perf_counter() - t
 
     # bonds
@@ -393,9 +390,7 @@ def build_specimen(
     )  # fmt: skip
     timings["bonding"] = time.perf_counter() - t
     degree = np.bincount(np.concatenate([bonds.i, bonds.j]), minlength=res.x.size)[:ns]
-    res.stats["bonds_per_sand_disc"] = [
-        int(v) for v in np.bincount(np.minimum(degree, 8), minlength=9)
-    ]
+    res.stats["bonds_per_sand_disc"] = packing.count_histogram(degree)
 
     # crystal table: morphology of the polygons (moved rigidly with their clumps) + baseline
     polys = cs.polygons

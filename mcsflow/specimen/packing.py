@@ -20,12 +20,6 @@ discs, rigid crystals, local damping), stage 4 on the engine:
 
 Free discs without contacts (rattlers) get their velocity zeroed at every check (local damping
 cannot slow a force-free disc).
-
-Also here, not used by :func:`pack` yet: a FIRE minimiser at fixed radii and walls
-(:meth:`GenesisPacker.minimise`, :meth:`GenesisPacker.relax_fixed`) and a radius servo with the
-walls fixed (:meth:`GenesisPacker.install_stress`). At 0.05 MPa the frictionless packing has no
-static equilibrium near the servo's state (it keeps compacting, see docs/specimen.md), so neither
-procedure converges there; stage 4 therefore runs with friction on the engine.
 """
 
 from __future__ import annotations
@@ -64,9 +58,6 @@ class PackingParams:
     check_every: int = 200
     skin_ratio: float = 1.0
     timestep_factor: float = 0.3
-    fire_dt_max: float = 1.5
-    servo_tolerance: float = 0.1
-    servo_ratio: float = 0.05
 
 
 @dataclass(slots=True)
@@ -174,8 +165,6 @@ class GenesisPacker:
         self.rebuilds = 0
         e_max = float(max(self.emod.max(), 2.0 * self.e_wall))
         self.dt = params.timestep_factor * math.sqrt(self.m_ref / e_max)
-        self.fire = np.zeros(7)
-        self.fire_reset()
         self.rebuild()
 
     # ------------------------------------------------------------------ helpers
@@ -230,101 +219,6 @@ class GenesisPacker:
             self.steps += done
             if status == relax.STATUS_REBUILD:
                 self.rebuild()
-
-    def minimise(self, nsteps: int) -> None:
-        """Advance ``nsteps`` FIRE steps at fixed radii and walls (rebuilding as needed)."""
-        left = nsteps
-        while left > 0:
-            status, done = relax.fire_block(
-                left, self.n_free, self.x, self.y, self.r, self.vx, self.vy, self.fx, self.fy,
-                self.ncont, self.mass, self.mat, self.emod, self.e_wall, self.ptr, self.idx,
-                self.walls, self.cptr, self.cmem, self.cx, self.cy, self.cth, self.cvx,
-                self.cvy, self.com, self.cmass, self.cinertia, self.cdx, self.cdy, self.cfx,
-                self.cfy, self.ctq, self.r_med, self.fire, self.x_ref, self.y_ref,
-                self.walls_ref, self.skin,
-            )  # fmt: skip
-            left -= done
-            self.steps += done
-            if status == relax.STATUS_REBUILD:
-                self.rebuild()
-
-    def fire_reset(self) -> None:
-        """Restart FIRE (time step, mixing) and zero all velocities."""
-        self.fire[:] = (self.dt, 0.1, 0.0, self.p.fire_dt_max * self.dt, 0.1, 5.0, 0.0)
-        self.vx[:] = 0.0
-        self.vy[:] = 0.0
-        self.cvx[:] = 0.0
-        self.cvy[:] = 0.0
-        self.com[:] = 0.0
-
-    def mean_stress(self) -> float:
-        """Mean of the four wall stresses [Pa] (compression +)."""
-        m = self.measures()
-        return 0.5 * (m["stress_x"] + m["stress_y"])
-
-    def relax_fixed(self, max_steps: int, ke_ratio: float, unbalanced_ratio: float) -> int:
-        """FIRE at fixed radii and walls until both ratios are below the limits (checked every
-        ``check_every`` steps) or ``max_steps``; returns the steps used."""
-        used = 0
-        while used < max_steps:
-            chunk = min(self.p.check_every, max_steps - used)
-            self.minimise(chunk)
-            used += chunk
-            m = self.measures()
-            if m["ke_ratio"] < ke_ratio and m["unbalanced_ratio"] < unbalanced_ratio:
-                break
-        return used
-
-    def scale_radii(self, c: float) -> None:
-        """Multiply the sand radii by ``c`` (rebuild the list when the growth eats the skin)."""
-        nf = self.n_free
-        self.r[:nf] *= c
-        if float(np.max(self.r[:nf] - self.r_ref[:nf], initial=0.0)) > 0.2 * self.skin:
-            self.rebuild()
-
-    def install_stress(
-        self, max_steps: int, ke_ratio: float = math.inf, unbalanced_ratio: float | None = None
-    ) -> dict[str, float]:
-        """Radius servo (Potyondy & Cundall: uniform radius scaling, walls fixed) to σ0.
-
-        Newton step on the mean relative overlap ε̄ = mean (R_i + R_j − d)/(R_i + R_j): the
-        wall stress is about proportional to ε̄, so the target is ε_t = ε̄ σ0/σ (σ the mean wall
-        stress); all sand radii are scaled by c = 1 + g (ε_t − ε̄) (g = servo_gain), clipped to
-        half the larger of ε̄, ε_t per update so that the change is quasi-static, and the packing
-        is relaxed with FIRE for ``check_every`` steps between updates. Done when σ is within
-        ``servo_tolerance`` σ0 and the unbalanced ratio is below ``servo_ratio``."""
-        p = self.p
-        s0 = p.isotropic_stress
-        used = 0
-        eps_per_pa = 0.0
-        updates = 0
-        while used < max_steps:
-            m = self.measures()
-            sig = 0.5 * (m["stress_x"] + m["stress_y"])
-            unb = p.servo_ratio if unbalanced_ratio is None else unbalanced_ratio
-            if (
-                abs(sig - s0) <= p.servo_tolerance * s0
-                and m["unbalanced_ratio"] < unb
-                and m["ke_ratio"] < ke_ratio
-            ):
-                break
-            eps = relax.mean_overlap(self.x, self.y, self.r, self.ptr, self.idx)
-            if sig > 0.2 * s0 and eps > 0.0:
-                eps_per_pa = eps / sig
-            if eps_per_pa == 0.0:  # nothing measured yet: the stress of a tiny overlap
-                eps_per_pa = max(eps, 1e-6) / max(sig, 1e-3 * s0)
-            eps_t = eps_per_pa * s0
-            step = p.servo_gain * (eps_t - eps)
-            lim = 0.5 * max(eps, eps_t)
-            self.scale_radii(1.0 + min(max(step, -lim), lim))
-            updates += 1
-            chunk = min(p.check_every, max_steps - used)
-            self.minimise(chunk)
-            used += chunk
-        m = self.measures()
-        m["steps"] = float(used)
-        m["updates"] = float(updates)
-        return m
 
     def measures(self) -> dict[str, float]:
         """KE ratio, unbalanced-force ratio, wall stresses [Pa] and porosity of the state."""
@@ -425,10 +319,14 @@ class GenesisPacker:
         return int(cand.size), int(grown)
 
 
+def count_histogram(counts: I64, upto: int = 8) -> list[int]:
+    """How many entries of ``counts`` are 0, 1, …, ``upto`` − 1 and ≥ ``upto``."""
+    return [int(v) for v in np.bincount(np.minimum(counts, upto), minlength=upto + 1)]
+
+
 def contact_histogram(packer: GenesisPacker, upto: int = 8) -> list[int]:
     """Sand discs with 0, 1, …, ``upto`` − 1 and ≥ ``upto`` contacts (discs and walls)."""
-    nc = np.minimum(packer.ncont[: packer.n_free], upto)
-    return [int(v) for v in np.bincount(nc, minlength=upto + 1)]
+    return count_histogram(packer.ncont[: packer.n_free], upto)
 
 
 def pack(packer: GenesisPacker, r_final: F64) -> PackingResult:

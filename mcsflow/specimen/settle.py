@@ -128,10 +128,11 @@ def _pair_stresses(sim: Any) -> tuple[float, float]:
     return float(0.5 * (s[0] + s[1])), float(0.5 * (s[2] + s[3]))
 
 
-def mean_overlap(sim: Any) -> float:
-    """Mean relative overlap (R1 + R2 − d)/(R1 + R2) of the touching disc-disc contacts [1]."""
+def mean_overlap(sim: Any, c: dict[str, np.ndarray] | None = None) -> float:
+    """Mean relative overlap (R1 + R2 − d)/(R1 + R2) of the touching disc-disc contacts [1];
+    ``c``: the ``sim.contacts()`` of this step, if already at hand."""
     st = sim.state
-    c = sim.contacts()
+    c = sim.contacts() if c is None else c
     disc = c["j"] >= 0
     i, j = c["i"][disc], c["j"][disc]
     rr = st.radius[i] + st.radius[j]
@@ -140,15 +141,16 @@ def mean_overlap(sim: Any) -> float:
     return float(np.mean(ov)) if ov.size else 0.0
 
 
-def contact_pressure(sim: Any) -> float:
+def contact_pressure(sim: Any, c: dict[str, np.ndarray] | None = None) -> float:
     """Mean pressure of the disc-disc contact forces in the box [Pa]: p = Σ f·l / (2 A t),
     l the branch vector between the centres (Love-Weber average stress, isotropic part).
 
     Equal to the wall stress in a packing at rest; at scale 1 the frictionless hand-off holds
     362 kPa inside (553 kPa in the central quarter) against 55 kPa at the walls (docs/specimen.md).
+    ``c``: the ``sim.contacts()`` of this step, if already at hand.
     """
     st = sim.state
-    c = sim.contacts()
+    c = sim.contacts() if c is None else c
     disc = c["j"] >= 0
     i, j = c["i"][disc], c["j"][disc]
     work = c["fx"][disc] * (st.x[i] - st.x[j]) + c["fy"][disc] * (st.y[i] - st.y[j])
@@ -156,7 +158,7 @@ def contact_pressure(sim: Any) -> float:
     return float(np.sum(work) / (2.0 * (xr - xl) * (yt - yb)))
 
 
-def _measure(sim: Any) -> dict[str, float]:
+def _measure(sim: Any, c: dict[str, np.ndarray]) -> dict[str, float]:
     se = sim.strain_energy()
     sx, sy = _pair_stresses(sim)
     return {
@@ -164,7 +166,7 @@ def _measure(sim: Any) -> dict[str, float]:
         "unbalanced_ratio": float(sim.unbalanced_force_ratio()),
         "stress_x": sx,
         "stress_y": sy,
-        "contact_pressure": contact_pressure(sim),
+        "contact_pressure": contact_pressure(sim, c),
     }
 
 
@@ -234,8 +236,9 @@ def settle(
         taps=False,
         skin=0.5 * r_med,
     )
-    start = _measure(sim)
-    eps = mean_overlap(sim)
+    c = sim.contacts()
+    start = _measure(sim, c)
+    eps = mean_overlap(sim, c)
     used = 0
     m = start
     history: list[list[float]] = []
@@ -254,8 +257,9 @@ def settle(
         st.vx[idle] = 0.0
         st.vy[idle] = 0.0
         st.omega[idle] = 0.0
-        m = _measure(sim)
-        eps = mean_overlap(sim)
+        c = sim.contacts()
+        m = _measure(sim, c)
+        eps = mean_overlap(sim, c)
         history.append(
             [float(used), m["ke_ratio"], m["unbalanced_ratio"], m["stress_x"], m["stress_y"]]
         )

@@ -87,38 +87,3 @@ def test_wall_contacts_are_counted() -> None:
     _, _, nc = _forces(x, np.zeros(2), np.array([r, r]), np.array([0, 0]),
                        np.array([0.0, 1.0, -1.0, 1.0]))  # fmt: skip
     assert nc.tolist() == [2, 1]
-
-
-def test_mean_overlap_of_a_pair() -> None:
-    r1, r2, ov = 1e-4, 2e-4, 3e-7
-    x = np.array([0.0, r1 + r2 - ov])
-    y, r = np.zeros(2), np.array([r1, r2])
-    ptr, idx = relax.neighbour_list(x, y, r, np.full(2, -1), 1e-5, -1, -1, 1, 1)
-    assert relax.mean_overlap(x, y, r, ptr, idx) == pytest.approx(ov / (r1 + r2), rel=1e-9)
-
-
-def test_fire_minimisation_reaches_equilibrium() -> None:
-    # FIRE at fixed radii and walls on a packing well above jamming: a static equilibrium
-    pk, r = _small_packer(0, PackingParams(growth_steps=1000), 0.88)
-    pk.grow(r)
-    pk.fire_reset()
-    used = pk.relax_fixed(20000, 1e-4, 1e-2)
-    m = pk.measures()
-    assert used < 20000
-    assert m["ke_ratio"] < 1e-4 and m["unbalanced_ratio"] < 1e-2
-    # equilibrium: the four wall loads balance pairwise (no net force on the disc system)
-    relax.wall_loads(pk.x, pk.y, pk.r, pk.wcand, pk.walls, pk.e_wall, pk.wload)
-    assert pk.wload[0] == pytest.approx(pk.wload[1], rel=0.02)
-    assert pk.wload[2] == pytest.approx(pk.wload[3], rel=0.02)
-
-
-def test_radius_servo_installs_stress_with_fixed_walls() -> None:
-    p = PackingParams(growth_steps=1000, isotropic_stress=5e5, servo_tolerance=0.05)
-    pk, r = _small_packer(1, p, 0.86)
-    pk.grow(r)
-    pk.fire_reset()
-    walls = pk.walls.copy()
-    m = pk.install_stress(40000)
-    assert np.array_equal(pk.walls, walls)  # stress by uniform radius scaling only
-    assert 0.5 * (m["stress_x"] + m["stress_y"]) == pytest.approx(5e5, rel=0.05)
-    assert m["unbalanced_ratio"] < 0.05
