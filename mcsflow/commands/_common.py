@@ -49,6 +49,7 @@ def register_not_built(app: typer.Typer, name: str, summary: str, issue: str) ->
     @app.command(
         name,
         help=f"{summary} [not built yet: {issue}]",
+        short_help=f"{summary.rstrip('.')} (not built yet).",
         context_settings={"ignore_unknown_options": True, "allow_extra_args": True},
         add_help_option=False,
     )

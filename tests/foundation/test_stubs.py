@@ -20,3 +20,13 @@ def test_not_built_command_says_so() -> None:
     assert r.exit_code == 2
     assert r.stderr == "error: mcsflow frobnicate: not built yet (issue 99)\n"
     assert r.stdout == ""
+
+
+def test_not_built_command_says_so_in_the_help_listing() -> None:
+    from mcsflow.cli import app
+
+    r = CliRunner().invoke(app, ["--help"], env={"COLUMNS": "200"})
+    assert r.exit_code == 0
+    for name in ("ensemble", "calibrate"):
+        line = next(ln for ln in r.stdout.splitlines() if f" {name} " in ln)
+        assert "(not built yet)" in line
