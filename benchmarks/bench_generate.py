@@ -1,11 +1,13 @@
 """Benchmark: specimen generation at the paper's scale (or a given scale) with result checks.
 
-Usage: ``python benchmarks/bench_generate.py [--scale 1.0] [--repeats 1] [--out bench.json]``.
+Usage: ``python benchmarks/bench_generate.py [--scale 1.0] [--repeats 1] [--out bench.json]
+[--save specimen.zarr]``.
 Times every stage (PSD, crystals = seed assignment, placement, packing, bonding) and checks the
 counts against the paper (165,244 sand discs and 33,955 seeds, each within 5 % at scale 1,
 scaled by scale² otherwise) and the packing targets (porosity 0.139 ± 0.005, calcite seed-disc
-area 0.031 ± 0.002) and that the final frictional relaxation reached its KE and unbalanced-force
-limits. Prints one JSON line; exit code 1 if a check fails.
+area 0.031 ± 0.002), that the final frictional relaxation reached its KE and unbalanced-force
+limits and that the contact pressure inside is the installed stress (no locked-in stress).
+Prints one JSON line; exit code 1 if a check fails.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--seed", type=int, default=None)
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--save", type=Path, default=None, help="also write the specimen store here")
     args = ap.parse_args()
 
     from mcsflow.config import load_study
@@ -44,6 +47,7 @@ def main() -> int:
         print(f"run {k}: {runs[-1]:.1f} s", file=sys.stderr, flush=True)
     assert spec is not None
     s2 = args.scale**2
+    iso = study.packing.isotropic_stress
     summ = spec.summary()
     checks = {
         "sand_count_within_5pct": abs(summ["sand_discs"] / (PAPER_SAND * s2) - 1) <= 0.05,
@@ -53,6 +57,11 @@ def main() -> int:
         "under_5_min": statistics.median(runs) <= 300.0,
         "seed_assignment_under_2s": spec.attrs["timings"]["crystals"] < 2.0,
         "relaxed_below_limits": bool(spec.attrs["packing"]["converged"]),
+        # no locked-in stress: the contact pressure inside matches the walls' isotropic stress
+        "contact_pressure_within_tolerance": abs(
+            spec.attrs["packing"]["final"].get("contact_pressure", float("inf")) / iso - 1
+        )
+        <= study.packing.stress_tolerance,
     }
     out = {
         "scale": args.scale,
@@ -71,6 +80,10 @@ def main() -> int:
     print(text)
     if args.out:
         args.out.write_text(text + "\n")
+    if args.save:
+        from mcsflow.commands.generate import write_specimen_store
+
+        write_specimen_store(spec, args.save, study.to_json())
     return 0 if all(checks.values()) else 1
 
 

@@ -53,10 +53,11 @@ class CalciteConfig(Section):
 
 
 class PackingConfig(Section):
-    """Radius-growth packing in the vessel with a wall servo (Potyondy & Cundall)."""
+    """Radius-growth packing in the vessel, isotropic stress by radius scaling (Potyondy &
+    Cundall), floaters, frictional relaxation with a wall servo."""
 
     isotropic_stress: float = Field(
-        5.0e4, gt=0.0, description="isotropic stress installed by the wall servo [Pa]"
+        5.0e4, gt=0.0, description="isotropic stress installed after growth [Pa]"
     )
     stress_tolerance: float = Field(
         0.5, gt=0.0, lt=1.0, description="relative tolerance on the isotropic stress [1]"
@@ -80,6 +81,22 @@ class PackingConfig(Section):
     growth_steps: int = Field(3000, ge=1, description="steps over which radii grow to full [1]")
     settle_steps: int = Field(
         3000, ge=0, description="at most this many steps to settle after growth [1]"
+    )
+    radius_servo: bool = Field(
+        True,
+        description="install the isotropic stress by local radius scaling with the walls fixed "
+        "(false: by the frictionless wall servo; at scale 1 that leaves the interior at several "
+        "times the stress)",
+    )
+    radius_servo_tolerance: float = Field(
+        0.2,
+        gt=0.0,
+        lt=1.0,
+        description="radius servo done when the box's contact pressure is within this fraction "
+        "of the stress (and 90 % of its cells within twice that) [1]",
+    )
+    radius_servo_cell: float = Field(
+        12.0, ge=1.0, description="radius servo cell size in median sand diameters [1]"
     )
     servo_gain: float = Field(
         0.3, gt=0.0, le=1.0, description="wall servo relaxation factor (fraction per step) [1]"

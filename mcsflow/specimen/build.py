@@ -251,6 +251,9 @@ def packing_params(study: Study) -> packing.PackingParams:
         floater_max_growth=c.floater_max_growth,
         floater_rounds=c.floater_rounds,
         check_every=c.check_every,
+        radius_servo=c.radius_servo,
+        radius_servo_tolerance=c.radius_servo_tolerance,
+        radius_servo_cell=c.radius_servo_cell,
     )
 
 

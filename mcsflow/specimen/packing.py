@@ -58,6 +58,10 @@ class PackingParams:
     check_every: int = 200
     skin_ratio: float = 1.0
     timestep_factor: float = 0.3
+    radius_servo: bool = True
+    radius_servo_gain: float = 0.5
+    radius_servo_tolerance: float = 0.2
+    radius_servo_cell: float = 12.0
 
 
 @dataclass(slots=True)
@@ -95,6 +99,30 @@ def _floater_growth(
             out[q] = need
             grown += 1
     return grown
+
+
+def _smooth(a: F64) -> F64:
+    """Mean of each cell of a 2-D grid and its (up to 8) neighbours (edges replicate)."""
+    pad = np.pad(a, 1, mode="edge")
+    ny, nx = a.shape
+    return sum(pad[dy : dy + ny, dx : dx + nx] for dy in range(3) for dx in range(3)) / 9.0
+
+
+def _bilinear(a: F64, x: F64, y: F64, x0: float, y0: float, cw: float, ch: float) -> F64:
+    """Cell-centred grid ``a`` (ny, nx) interpolated bilinearly at the points (x, y)."""
+    ny, nx = a.shape
+    u = np.clip((x - x0) / cw - 0.5, 0.0, nx - 1.0)
+    v = np.clip((y - y0) / ch - 0.5, 0.0, ny - 1.0)
+    i0 = np.minimum(u.astype(np.int64), max(nx - 2, 0))
+    j0 = np.minimum(v.astype(np.int64), max(ny - 2, 0))
+    i1, j1 = np.minimum(i0 + 1, nx - 1), np.minimum(j0 + 1, ny - 1)
+    fu, fv = u - i0, v - j0
+    return (
+        a[j0, i0] * (1 - fu) * (1 - fv)
+        + a[j0, i1] * fu * (1 - fv)
+        + a[j1, i0] * (1 - fu) * fv
+        + a[j1, i1] * fu * fv
+    )
 
 
 class GenesisPacker:
@@ -241,6 +269,18 @@ class GenesisPacker:
             "contacts": float(nct),
         }
 
+    def contact_pressure(self, frac: float = 1.0) -> tuple[float, float]:
+        """(mean pressure of the disc-disc contact forces [Pa], mean relative overlap [1]) in the
+        centred window of ``frac`` × the box sides (:func:`relax.pair_stress`)."""
+        w = self.walls
+        cx, cy = 0.5 * (w[0] + w[1]), 0.5 * (w[2] + w[3])
+        hx, hy = 0.5 * frac * (w[1] - w[0]), 0.5 * frac * (w[3] - w[2])
+        win = np.array([cx - hx, cx + hx, cy - hy, cy + hy])
+        fd, eps, n = relax.pair_stress(
+            self.x, self.y, self.r, self.mat, self.emod, self.ptr, self.idx, win
+        )
+        return fd / (8.0 * hx * hy), eps / max(n, 1)
+
     def porosity(self) -> float:
         """1 − (Σ π r² of all discs) / (current wall box area) [1] (PFC convention)."""
         w = self.walls
@@ -295,6 +335,81 @@ class GenesisPacker:
         self.set_masses()
         self.rebuild()
 
+    def install_stress(self, max_steps: int, lead: int = 0) -> dict[str, float]:
+        """Stage 2 (and after each floater round): local radius servo to σ0, walls fixed
+        (Potyondy & Cundall's radius scaling, applied per region).
+
+        The box is cut into cells of ``radius_servo_cell`` median sand diameters. In each, the
+        contact pressure p_c = Σ f·d / 2A of its disc-disc pairs (smoothed over the cell and its
+        8 neighbours) is about proportional to the mean relative overlap ε_c, and scaling the
+        radii there by (1 − a_c) lowers ε_c by about a_c; each update takes
+        a_c = g ε_c (1 − σ0/p_c) (g = ``radius_servo_gain``, clipped to [−g ε̄, g ε_c], ε̄ the
+        box mean), interpolates a bilinearly to the sand disc centres, scales, and cycles
+        ``check_every`` steps. ``lead`` steps are cycled before the first update (the
+        concentrated overlaps of grown floaters spread first; measured at once they make the
+        servo undershoot). Done when the box pressure is within ``radius_servo_tolerance`` σ0 of
+        σ0 and 90 % of the cells within twice that, or after ``max_steps``.
+
+        Unlike moving the walls, this lowers the stress everywhere at once: at scale 1 the wall
+        servo alone left the interior at 7× σ0 (centre 11×), because the stress has to diffuse
+        out through ~300 layers of discs (docs/specimen.md). Sand radii change by ~0.3 %, far
+        below the PSD's resolution."""
+        p = self.p
+        s0 = p.isotropic_stress
+        nf = self.n_free
+        w = self.walls
+        lx, ly = w[1] - w[0], w[3] - w[2]
+        size = p.radius_servo_cell * 2.0 * self.r_med
+        ncx, ncy = max(1, int(lx / size)), max(1, int(ly / size))
+        cw, ch = lx / ncx, ly / ncy
+        fd = np.zeros((ncy, ncx))
+        ep = np.zeros((ncy, ncx))
+        cnt = np.zeros((ncy, ncx))
+        used = 0
+        if lead > 0:  # let concentrated overlaps (grown floaters) spread before measuring
+            used = min(lead, max_steps)
+            self.run(used)
+            self.stop_rattlers()
+        updates = 0
+        spread = math.inf
+        while used < max_steps:
+            relax.cell_stress(
+                self.x, self.y, self.r, self.mat, self.emod, self.ptr, self.idx,
+                w[0], w[2], cw, ch, fd, ep, cnt,
+            )  # fmt: skip
+            pr = float(fd.sum() / (2.0 * lx * ly))
+            pc = _smooth(fd) / (2.0 * cw * ch)
+            spread = float(np.quantile(np.abs(pc - s0), 0.9) / s0)
+            if (
+                abs(pr - s0) <= p.radius_servo_tolerance * s0
+                and spread <= 2.0 * p.radius_servo_tolerance
+            ):
+                break
+            eps_c = _smooth(ep) / np.maximum(_smooth(cnt), 1.0)
+            eps_bar = float(ep.sum() / max(cnt.sum(), 1.0))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                a = np.where(pc > 0.0, p.radius_servo_gain * eps_c * (1.0 - s0 / pc), -np.inf)
+            a = np.clip(a, -p.radius_servo_gain * eps_bar, p.radius_servo_gain * eps_c)
+            self.r[:nf] *= 1.0 - _bilinear(a, self.x[:nf], self.y[:nf], w[0], w[2], cw, ch)
+            self.rebuild()
+            chunk = min(p.check_every, max_steps - used)
+            self.run(chunk)
+            used += chunk
+            updates += 1
+            self.stop_rattlers()
+        pr, eps = self.contact_pressure()
+        m = self.measures()
+        m.update(
+            contact_pressure=pr,
+            contact_pressure_centre=self.contact_pressure(0.5)[0],
+            cell_spread=spread,
+            mean_overlap=eps,
+            steps=float(used),
+            updates=float(updates),
+            cells=float(ncx * ncy),
+        )
+        return m
+
     def servo_on(self) -> None:
         """Switch the four-wall stress servo on at the isotropic stress."""
         p = self.p
@@ -333,8 +448,10 @@ def pack(packer: GenesisPacker, r_final: F64) -> PackingResult:
     """Run the frictionless stages 1-3 on ``packer`` (sand radii grow to ``r_final``).
 
     The final relaxation (stage 4) is :func:`mcsflow.specimen.settle.settle` on the engine, with
-    friction; ``stats["handoff"]`` is the state handed over to it (after frictionless cycling with
-    the servo for the rest of the ``max_steps`` budget)."""
+    friction; ``stats["handoff"]`` is the state handed over to it. With ``radius_servo`` (default)
+    stage 2 is :meth:`GenesisPacker.install_stress` (local radius scaling, walls fixed), also
+    after each floater round; without it, the four-wall servo, and frictionless cycling with it
+    for the rest of the ``max_steps`` budget."""
     p = packer.p
     stats: dict[str, Any] = {}
     budget = p.max_steps
@@ -343,9 +460,13 @@ def pack(packer: GenesisPacker, r_final: F64) -> PackingResult:
     used = packer.cycle_until(min(p.settle_steps, max(budget, 0)), stress=False, ke_only=True)
     budget -= used
     stats["after_growth"] = packer.measures()
-    packer.servo_on()
-    used = packer.cycle_until(max(budget // 2, p.check_every), stress=True, ke_only=True)
-    budget -= used
+    rs: list[dict[str, float]] = []
+    if p.radius_servo:
+        rs.append(packer.install_stress(max(budget // 4, p.check_every)))
+        budget -= int(rs[-1]["steps"])
+    else:
+        packer.servo_on()
+        budget -= packer.cycle_until(max(budget // 2, p.check_every), stress=True, ke_only=True)
     stats["after_servo"] = packer.measures()
     floaters: list[dict[str, int]] = []
     stats["contacts_before_floaters"] = contact_histogram(packer)
@@ -355,17 +476,27 @@ def pack(packer: GenesisPacker, r_final: F64) -> PackingResult:
         floaters.append({"floaters": before, "grown": grown, "histogram": hist})
         if grown == 0:
             break
-        used = packer.cycle_until(max(budget // 4, p.check_every), stress=True, ke_only=True)
-        budget -= used
+        # the grown floaters raise the pressure wherever they are: relieve it the same way
+        if p.radius_servo:
+            rs.append(
+                packer.install_stress(max(budget // 3, p.check_every), lead=5 * p.check_every)
+            )
+            budget -= int(rs[-1]["steps"])
+        else:
+            budget -= packer.cycle_until(max(budget // 4, p.check_every), stress=True, ke_only=True)
     stats["floater_rounds"] = floaters
+    if rs:
+        stats["radius_servo"] = rs
     stats["after_floaters"] = packer.measures()
     stats["contacts_after_floaters"] = contact_histogram(packer)
-    # frictionless cycling with the servo on for the rest of the budget: the packing never comes
-    # to rest here (it creeps), but the further it has settled, the smaller the imbalance the
-    # frictional stage 4 inherits (scale 0.3: without this cycling, the wall stress rose from
-    # 45 to 130 kPa at fixed walls during stage 4; with it, it stays at 49-61 kPa)
-    packer.cycle_until(max(budget, p.check_every), stress=True)
+    if not p.radius_servo:
+        # wall servo only: frictionless cycling with the servo for the rest of the budget (the
+        # packing creeps, but the further it has settled, the smaller the imbalance stage 4
+        # inherits; scale 0.3: without it the wall stress rose 45 → 130 kPa in stage 4)
+        packer.cycle_until(max(budget, p.check_every), stress=True)
     stats["handoff"] = packer.measures()
+    stats["handoff"]["contact_pressure"] = packer.contact_pressure()[0]
+    stats["handoff"]["contact_pressure_centre"] = packer.contact_pressure(0.5)[0]
     stats["steps"] = packer.steps
     stats["rebuilds"] = packer.rebuilds
     stats["timestep"] = packer.dt

@@ -75,6 +75,7 @@ class SettleParams:
     servo_steps: int = 1000
     servo_every: int = 10
     servo_relief: float = 1.0
+    servo_filter: float = 0.1
 
 
 @dataclass(slots=True)
@@ -170,10 +171,12 @@ def _measure(sim: Any, c: dict[str, np.ndarray]) -> dict[str, float]:
     }
 
 
-def _servo(sim: Any, params: SettleParams, eps: float) -> None:
-    """Set the wall velocities of the stress servo (see the module docstring)."""
+def _servo(sim: Any, params: SettleParams, eps: float, filt: F64) -> None:
+    """Set the wall velocities of the stress servo (see the module docstring); ``filt`` (2,) the
+    low-passed pair stresses [Pa], updated in place."""
     xl, xr, yb, yt = _box(sim)
-    sx, sy = _pair_stresses(sim)
+    filt += params.servo_filter * (np.array(_pair_stresses(sim)) - filt)
+    sx, sy = float(filt[0]), float(filt[1])
     s0 = params.stress
     ex = min(max((s0 - sx) / s0, -params.servo_relief), 1.0)
     ey = min(max((s0 - sy) / s0, -params.servo_relief), 1.0)
@@ -239,6 +242,7 @@ def settle(
     c = sim.contacts()
     start = _measure(sim, c)
     eps = mean_overlap(sim, c)
+    filt = np.array([start["stress_x"], start["stress_y"]])
     used = 0
     m = start
     history: list[list[float]] = []
@@ -249,7 +253,7 @@ def settle(
         while done < chunk:
             k = min(every, chunk - done)
             if params.servo:
-                _servo(sim, params, eps)
+                _servo(sim, params, eps, filt)
             sim.run(k)
             done += k
         used += chunk

@@ -87,3 +87,100 @@ def test_wall_contacts_are_counted() -> None:
     _, _, nc = _forces(x, np.zeros(2), np.array([r, r]), np.array([0, 0]),
                        np.array([0.0, 1.0, -1.0, 1.0]))  # fmt: skip
     assert nc.tolist() == [2, 1]
+
+
+def test_pair_stress_of_one_contact() -> None:
+    r1, r2, ov = 1e-4, 2e-4, 1e-7
+    x, y = np.array([0.0, r1 + r2 - ov]), np.zeros(2)
+    r, mat = np.array([r1, r2]), np.array([0, 1])
+    ptr, idx = relax.neighbour_list(x, y, r, np.full(2, -1), 0.1 * r1, -1, -1, 1, 1)
+    k = 2 * min(r1, r2) * E[1] / (r1 + r2)
+    fd, eps, n = relax.pair_stress(x, y, r, mat, E, ptr, idx, np.array([-1.0, 1.0, -1.0, 1.0]))
+    assert fd == pytest.approx(k * ov * (r1 + r2 - ov), rel=1e-9)  # f · branch length
+    assert eps == pytest.approx(ov / (r1 + r2), rel=1e-9) and n == 1
+    # the pair belongs to the window holding its midpoint only
+    mid = 0.5 * (r1 + r2 - ov)
+    assert relax.pair_stress(x, y, r, mat, E, ptr, idx, np.array([mid + 1e-9, 1, -1, 1]))[2] == 0
+
+
+def _wall_virial(pk: GenesisPacker) -> float:
+    """Σ f · lever of the disc-wall contacts [N m] (lever: centre to wall)."""
+    w, kw, total = pk.walls, 2.0 * pk.e_wall, 0.0
+    for ov in (w[0] - (pk.x - pk.r), pk.x + pk.r - w[1], w[2] - (pk.y - pk.r), pk.y + pk.r - w[3]):
+        c = ov > 0
+        total += float(np.sum(kw * ov[c] * (pk.r[c] - ov[c])))
+    return total
+
+
+def test_contact_pressure_balances_the_walls_at_rest() -> None:
+    # Love-Weber: at rest, Σ f·l over all contacts (pairs + walls) / 2A = mean wall stress
+    pk, r = _small_packer(0, PackingParams(growth_steps=1000), 0.88)
+    pk.grow(r)
+    pk.cycle_until(20000, stress=False)
+    m = pk.measures()
+    assert m["ke_ratio"] < 1e-4 and m["unbalanced_ratio"] < 1e-2
+    w = pk.walls
+    area = (w[1] - w[0]) * (w[3] - w[2])
+    p_pairs, _ = pk.contact_pressure()
+    p_all = p_pairs + _wall_virial(pk) / (2.0 * area)
+    assert p_all == pytest.approx(0.5 * (m["stress_x"] + m["stress_y"]), rel=0.02)
+    assert p_pairs < p_all  # the pair measure alone misses the wall contacts
+
+
+def test_cell_stress_sums_to_the_box() -> None:
+    pk, r = _small_packer(2, PackingParams(growth_steps=500), 0.88)
+    pk.grow(r)
+    w = pk.walls
+    fd, ep, cnt = np.zeros((3, 2)), np.zeros((3, 2)), np.zeros((3, 2))
+    cw, ch = (w[1] - w[0]) / 2, (w[3] - w[2]) / 3
+    relax.cell_stress(pk.x, pk.y, pk.r, pk.mat, pk.emod, pk.ptr, pk.idx, w[0], w[2], cw, ch,
+                      fd, ep, cnt)  # fmt: skip
+    box = np.array([w[0] - 1.0, w[1] + 1.0, w[2] - 1.0, w[3] + 1.0])
+    tot = relax.pair_stress(pk.x, pk.y, pk.r, pk.mat, pk.emod, pk.ptr, pk.idx, box)
+    assert fd.sum() == pytest.approx(tot[0], rel=1e-12)
+    assert ep.sum() == pytest.approx(tot[1], rel=1e-12) and cnt.sum() == tot[2] > 0
+    assert np.all(cnt > 0)
+
+
+def test_install_stress_relieves_a_local_excess() -> None:
+    # after a first install (from ~45 MPa after growth), the left half's discs are grown: the
+    # local radius servo brings both halves back to σ0 with the walls fixed
+    s0 = 5e5
+    p = PackingParams(growth_steps=1000, isotropic_stress=s0, radius_servo_cell=4.0)
+    pk, r = _small_packer(3, p, 0.88)
+    pk.grow(r)
+    first = pk.install_stress(20000)
+    assert first["contact_pressure"] == pytest.approx(s0, rel=0.2)
+    w0 = pk.walls.copy()
+    left = pk.x < 0.5 * (w0[0] + w0[1])
+    pk.r[left] *= 1.0 + 3.0 * first["mean_overlap"]
+    pk.rebuild()
+
+    def halves() -> tuple[float, float]:
+        xm = 0.5 * (w0[0] + w0[1])
+        out = []
+        for win in (np.array([w0[0], xm, w0[2], w0[3]]), np.array([xm, w0[1], w0[2], w0[3]])):
+            fd, _, _ = relax.pair_stress(pk.x, pk.y, pk.r, pk.mat, pk.emod, pk.ptr, pk.idx, win)
+            out.append(fd / (2.0 * (win[1] - win[0]) * (win[3] - win[2])))
+        return out[0], out[1]
+
+    hl, hr = halves()
+    assert hl > 2.5 * s0 and hr == pytest.approx(s0, rel=0.4)  # a local excess
+    m = pk.install_stress(20000)
+    assert m["steps"] < 20000 and m["updates"] > 0
+    assert m["contact_pressure"] == pytest.approx(s0, rel=0.2)
+    hl, hr = halves()
+    assert hl == pytest.approx(s0, rel=0.4) and hr == pytest.approx(s0, rel=0.4)
+    assert np.array_equal(pk.walls, w0)  # walls fixed
+
+
+def test_grid_helpers() -> None:
+    from mcsflow.specimen.packing import _bilinear, _smooth
+
+    a = np.full((3, 4), 2.5)
+    assert np.allclose(_smooth(a), 2.5)
+    # a linear field is reproduced exactly between the cell centres
+    cx, cy = np.meshgrid(np.arange(4) + 0.5, np.arange(3) + 0.5)
+    g = 2.0 * cx - 3.0 * cy
+    x, y = np.array([0.7, 2.2, 3.4]), np.array([0.6, 1.9, 2.4])
+    assert np.allclose(_bilinear(g, x, y, 0.0, 0.0, 1.0, 1.0), 2.0 * x - 3.0 * y)
