@@ -7,14 +7,17 @@ discs, rigid crystals, local damping), stage 4 on the engine:
    ``growth_steps`` steps with the walls fixed at the vessel, so the porosity reaches the target
    (the radii come from the PSD such that Σ π R² = (1 − n_2d) A_box); then cycle until the
    kinetic-energy ratio falls below the limit (or ``settle_steps``);
-2. **isotropic stress**: each of the four walls is servo-controlled to the stress σ0
-   (``isotropic_stress``), until the mean wall stress of both directions is within
-   ``stress_tolerance`` of σ0; a wall moves at most ``servo_strain_per_step`` × the shorter box
-   side per step (so the servo is equally fast at every scale);
+2. **isotropic stress** by local radius scaling with the walls fixed
+   (:meth:`GenesisPacker.install_stress`, ``radius_servo``): per cell of the box the sand radii
+   are scaled until the cell's contact pressure is σ0 (``isotropic_stress``); with
+   ``radius_servo=False`` each of the four walls is servo-controlled to σ0 instead, until the mean
+   wall stress of both directions is within ``stress_tolerance`` of σ0 (a wall moves at most
+   ``servo_strain_per_step`` × the shorter box side per step);
 3. **floaters**: sand discs with fewer than ``min_contacts`` contacts are grown just enough to
    touch their ``min_contacts``-th nearest neighbour (if that needs at most
-   ``floater_max_growth`` of the radius), then the servo cycles again (``floater_rounds`` times);
-   then cycling with the servo goes on for the rest of the ``max_steps`` budget;
+   ``floater_max_growth`` of the radius), then the radius servo runs again (or the wall servo
+   cycles; ``floater_rounds`` times); with the wall servo, cycling goes on for the rest of the
+   ``max_steps`` budget;
 4. **relaxation** with friction, on the engine: :mod:`mcsflow.specimen.settle` (the
    frictionless packing has no static equilibrium at σ0, see there).
 

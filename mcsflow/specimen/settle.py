@@ -15,10 +15,13 @@ vessel walls servo-controlled to σ0, and cycles until
 (checked every ``check_every`` steps), or ``max_steps``.
 
 **Servo.** Every ``servo_every`` steps each pair of opposite walls moves at
-v = e · ε̄ · (L/2) / (``servo_steps`` · Δt) inward, e = (σ0 − σ)/σ0 clipped to ±1 (σ the mean
-stress of the pair, L the box side across them, ε̄ the mean relative overlap (R1 + R2 − d)/(R1 + R2)
-of the disc contacts, refreshed at every check). The stress of a packing near jamming is about
-proportional to ε̄, so an affine box strain e ε̄ would remove the error; the servo applies it over
+v = e · ε̄ · (L/2) / (``servo_steps`` · Δt) inward, e = (σ0 − σ̃)/σ0 clipped to ±1 (σ̃ the mean
+stress of the pair low-passed over the servo updates, σ̃ += ``servo_filter`` (σ − σ̃): at scale 1
+the instantaneous wall stress flips the servo's sign every update and the chatter grows until the
+top and bottom walls lift off, 39 → 4 kPa in 200 steps; L the box side across them, ε̄ the mean
+relative overlap (R1 + R2 − d)/(R1 + R2) of the disc contacts, refreshed at every check). The
+stress of a packing near jamming is about proportional to ε̄, so an affine box strain e ε̄ would
+remove the error; the servo applies it over
 ``servo_steps`` steps (1,000 by default, several wave crossings), so the wall moves
 quasi-statically. (A servo gain from the wall springs alone, PFC's
 G = α A/(k_n N_c Δt), is ~250× too slow here: the packing is much softer than its wall contacts.)
