@@ -1,12 +1,13 @@
 """Quasi-static check (issue 5, item 7): halving the platen speed moves σ_p, E₅₀ (secant at 50 %
 of the peak, :mod:`mcsflow.loading.response`) and ε_p by less than 3 % at the default speed, on
-the scale-0.1 specimen (5 mm × 10 mm, ~2,000 discs) of the study seed, run to its post-peak stop.
+the scale-0.2 specimen (10 mm × 20 mm, ~8,000 discs) of the study seed, run to its post-peak stop
+(measured: −0.13 %, +0.96 %, −2.07 %).
 
-Known limit (docs/run.md, "Quasi-static check"): the peak of a specimen this small is chaotic;
-for seeds 2 and 3 the same halving moves σ_p by 14 % (not monotonically over 0.1-0.0125 m/s),
-so this test shows the criterion for one specimen, not for every one. On the 3 × 6 mm test
-specimen (~720 discs) the study seed itself moves by 7 %. Slow: two runs of ~27,000 and ~54,000
-steps."""
+Known limit (docs/run.md, "Quasi-static check"): the peak of a specimen this small carries
+realisation noise of a few percent — for seed 2 the same halving moves σ_p by −4.9 % and ε_p by
+−8.3 % — so this shows the criterion for the study's specimen, not for every one; at scale 0.1
+(~2,000 discs) the study seed itself moves by 8 %. Slow: two runs of ~47,000 and ~90,000 steps on
+2 threads (about 5 minutes)."""
 
 from __future__ import annotations
 
@@ -23,8 +24,9 @@ TOLERANCE = 0.03
 
 @pytest.mark.slow
 def test_halving_the_platen_speed_changes_little(tmp_path: Path) -> None:
-    geometry = {"scale": 0.1}
-    gen = study_variant(tmp_path, "gen", geometry=geometry)
+    geometry = {"scale": 0.2}
+    engine = {"threads": 2}
+    gen = study_variant(tmp_path, "gen", geometry=geometry, engine=engine)
     spec = tmp_path / "specimen.zarr"
     proc = run_cli("generate", gen, "--out", spec)
     assert proc.returncode == 0, proc.stderr
@@ -34,10 +36,11 @@ def test_halving_the_platen_speed_changes_little(tmp_path: Path) -> None:
             tmp_path,
             f"v{speed}",
             geometry=geometry,
+            engine=engine,
             loading={"platen_speed": speed, "strain_limit": 0.02},
         )
         out = tmp_path / f"v{speed}.zarr"
-        proc = run_cli("run", cfg, "--out", out, "--specimen", spec, "--json")
+        proc = run_cli("run", cfg, "--out", out, "--specimen", spec, "--json", timeout=1200)
         assert proc.returncode == 0, proc.stderr
         h = open_group(out, "history").load()
         got[speed] = macro_response(h["strain"].values, h["stress"].values)
