@@ -184,3 +184,33 @@ def test_grid_helpers() -> None:
     g = 2.0 * cx - 3.0 * cy
     x, y = np.array([0.7, 2.2, 3.4]), np.array([0.6, 1.9, 2.4])
     assert np.allclose(_bilinear(g, x, y, 0.0, 0.0, 1.0, 1.0), 2.0 * x - 3.0 * y)
+
+
+@pytest.mark.parametrize("radius_servo", [True, False])
+def test_pack_stages_with_either_stress_installer(radius_servo: bool) -> None:
+    from mcsflow.specimen.packing import pack
+
+    s0 = 5e5
+    p = PackingParams(
+        growth_steps=1000, settle_steps=1000, max_steps=12000, isotropic_stress=s0,
+        radius_servo=radius_servo, radius_servo_cell=4.0,
+    )  # fmt: skip
+    pk, r = _small_packer(5, p, 0.86)
+    w0 = pk.walls.copy()
+    res = pack(pk, r)
+    hand = res.stats["handoff"]
+    assert len(res.stats["floater_rounds"]) >= 1
+    if radius_servo:
+        # walls never move; the stress is installed inside the box, after each floater round too
+        assert np.array_equal(res.walls, w0)
+        rounds = res.stats["radius_servo"]
+        assert len(rounds) == 1 + sum(f["grown"] > 0 for f in res.stats["floater_rounds"])
+        assert hand["contact_pressure"] == pytest.approx(s0, rel=0.5)
+        # the servo shrank the radii from the grown state; floaters regrew by < 10 % a round
+        assert np.median(res.radius / r) < 1.0
+        assert np.all(res.radius <= (1.0 + p.floater_max_growth) ** p.floater_rounds * r)
+    else:
+        assert "radius_servo" not in res.stats
+        assert not np.array_equal(res.walls, w0)  # the wall servo moved them
+    for k in ("stress_x", "stress_y"):
+        assert hand[k] == pytest.approx(s0, rel=0.5)
