@@ -56,6 +56,7 @@ def _response(tmp_path: Path, seed: int) -> dict[float, dict[str, float]]:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(2400)  # ~15 min on 2 cores, over the suite's 900-s default
 def test_halving_the_platen_speed_changes_little(tmp_path: Path) -> None:
     runs = [_response(tmp_path, seed) for seed in SEEDS]
     mean = {v: {k: np.mean([r[v][k] for r in runs]) for k in KEYS} for v in SPEEDS}
