@@ -7,7 +7,7 @@ small carries realisation noise of a few percent in its peak (one crack cascade 
 docs/run.md, "Quasi-static check"). Measured (0.05 → 0.025 m/s): seed 20260101 σ_p −0.13 %,
 E₅₀ +0.96 %, ε_p −2.07 %; seed 2 −4.94 %, +0.42 %, −8.33 %; seed 3 −0.87 %, +0.31 %, +4.53 %;
 mean response −2.0 %, +0.56 %, −2.2 %. Slow: six runs of ~47,000 or ~90,000 steps on 2 threads
-(about 15 minutes)."""
+(22.6 min measured; 15 min on a quiet machine)."""
 
 from __future__ import annotations
 
@@ -56,7 +56,7 @@ def _response(tmp_path: Path, seed: int) -> dict[float, dict[str, float]]:
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(2400)  # ~15 min on 2 cores, over the suite's 900-s default
+@pytest.mark.timeout(2400)  # 15-23 min on 2 cores, over the suite's 900-s default
 def test_halving_the_platen_speed_changes_little(tmp_path: Path) -> None:
     runs = [_response(tmp_path, seed) for seed in SEEDS]
     mean = {v: {k: np.mean([r[v][k] for r in runs]) for k in KEYS} for v in SPEEDS}
