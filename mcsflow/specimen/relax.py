@@ -428,39 +428,6 @@ def energies(
 
 
 @njit(cache=True)
-def pair_stress(
-    x: F64, y: F64, r: F64, mat: I64, emod: F64, ptr: I64, idx: I64, window: F64
-) -> tuple[float, float, int]:
-    """(Σ f·d [N m], Σ relative overlap (R_i + R_j − d)/(R_i + R_j) [1], count) over the touching
-    disc-disc pairs whose midpoint lies in ``window`` = (x0, x1, y0, y1) [m].
-
-    Σ f·d / (2 A t) over a window of area A is the mean pressure of the contact forces there
-    (Love-Weber average stress, isotropic part), the interior measure of the radius servo.
-    """
-    fd = 0.0
-    eps = 0.0
-    n = 0
-    for i in range(x.size):
-        for q in range(ptr[i], ptr[i + 1]):
-            j = idx[q]
-            if j <= i:
-                continue
-            mx, my = 0.5 * (x[i] + x[j]), 0.5 * (y[i] + y[j])
-            if mx < window[0] or mx >= window[1] or my < window[2] or my >= window[3]:
-                continue
-            dx, dy = x[j] - x[i], y[j] - y[i]
-            s = r[i] + r[j]
-            d2 = dx * dx + dy * dy
-            if d2 < s * s:
-                d = math.sqrt(d2)
-                k = 2.0 * min(r[i], r[j]) * emod[mat[i] + mat[j]] / s
-                fd += k * (s - d) * d
-                eps += (s - d) / s
-                n += 1
-    return fd, eps, n
-
-
-@njit(cache=True)
 def cell_stress(
     x: F64,
     y: F64,
@@ -477,9 +444,11 @@ def cell_stress(
     eps: F64,
     count: F64,
 ) -> None:
-    """:func:`pair_stress` per cell of a grid: ``fd``, ``eps``, ``count`` shape (ncy, ncx), cell
-    (cx, cy) = [x0 + cx cw, x0 + (cx + 1) cw) × [y0 + cy ch, …) [m], by pair midpoint (clipped
-    to the grid)."""
+    """Σ f·d [N m], Σ relative overlap (R_i + R_j − d)/(R_i + R_j) [1] and count of the touching
+    disc-disc pairs per cell of a grid: ``fd``, ``eps``, ``count`` shape (ncy, ncx), cell
+    (cx, cy) = [x0 + cx cw, x0 + (cx + 1) cw) × [y0 + cy ch, …) [m], by pair midpoint (pairs
+    outside the grid are skipped). Σ f·d / (2 A t) over a cell of area A is the mean pressure of
+    the contact forces there (Love-Weber average stress, isotropic part)."""
     ncy, ncx = fd.shape
     fd[:] = 0.0
     eps[:] = 0.0
@@ -495,8 +464,24 @@ def cell_stress(
             if d2 < s * s:
                 d = math.sqrt(d2)
                 k = 2.0 * min(r[i], r[j]) * emod[mat[i] + mat[j]] / s
-                cx = min(max(int((0.5 * (x[i] + x[j]) - x0) / cw), 0), ncx - 1)
-                cy = min(max(int((0.5 * (y[i] + y[j]) - y0) / ch), 0), ncy - 1)
+                u = (0.5 * (x[i] + x[j]) - x0) / cw
+                v = (0.5 * (y[i] + y[j]) - y0) / ch
+                if u < 0.0 or v < 0.0 or u >= ncx or v >= ncy:
+                    continue
+                cx, cy = int(u), int(v)
                 fd[cy, cx] += k * (s - d) * d
                 eps[cy, cx] += (s - d) / s
                 count[cy, cx] += 1.0
+
+
+def pair_stress(
+    x: F64, y: F64, r: F64, mat: I64, emod: F64, ptr: I64, idx: I64, window: F64
+) -> tuple[float, float, int]:
+    """(Σ f·d [N m], Σ relative overlap [1], count) of the touching disc-disc pairs whose
+    midpoint lies in ``window`` = (x0, x1, y0, y1) [m]: :func:`cell_stress` on one cell."""
+    fd, eps, n = np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1))
+    cell_stress(
+        x, y, r, mat, emod, ptr, idx, window[0], window[2],
+        window[1] - window[0], window[3] - window[2], fd, eps, n,
+    )  # fmt: skip
+    return float(fd[0, 0]), float(eps[0, 0]), int(n[0, 0])
