@@ -9,21 +9,34 @@ import xarray as xr
 
 from mcsflow import __version__
 from mcsflow.ae.magnitude import energy_magnitude, moment_magnitude, source_type_2d
-from mcsflow.ae.pipeline import EventResult
+from mcsflow.ae.pipeline import LAYOUT1_NOTE, EventResult
+from mcsflow.ae.tensor import CUT_BY_RUN_END, CUT_BY_WINDOW_MAX
 from mcsflow.registry import apply_attrs
 
 SIGN_CONVENTION = (
-    "M_ij = sum over contacts of dF_i R_j; dF = change of the force the source disc exerts on "
-    "the other body (lower-indexed disc for a contact between two source discs) since just "
-    "before the contact joined the event; R = contact point - event centre; opening -> "
-    "positive trace"
+    "M_ij = sum over every contact of every source body, taken from the source body's side, of "
+    "dF_i R_j; dF = change of the force the source body exerts on the other body since just "
+    "before the contact joined the event (0 for a contact formed later); contacts between two "
+    "source bodies cancel; R = contact point - event centre (mean of the event's crack points); "
+    "opening -> positive trace"
 )
 RULE_TEXT = {
-    "shared_disc": "join an open event when sharing a source disc",
-    "contact": "join an open event when sharing a source disc or touching one of its source discs",
-    "distance": "join an open event when sharing or touching a source disc or lying within "
+    "shared_disc": "join an open event when sharing a source body",
+    "contact": "join an open event when sharing a source body or touching one of its source bodies",
+    "distance": "join an open event when sharing or touching a source body or lying within "
     "cluster_radii * R_max (crack's larger source radius) of the event centre",
 }
+CLOSE_RULE = (
+    "; the window ends at the nominal end (max over its cracks of step + duration) unless M0 "
+    "peaks there, then it is extended to the first step at which M0 falls below its running "
+    "maximum, at most to the last step every crack of the event has taps for (truncated "
+    "otherwise)"
+)
+SOURCE_TYPE = (
+    "100 tr M / (|tr M| + sum |m_i - tr M / 2|): +100 isotropic opening, +50 uniaxial tensile "
+    "dipole, 0 double couple, -50 uniaxial closing, -100 isotropic closing; a tensile crack in an "
+    "elastic solid gives 100 (lambda + mu) / (lambda + 2 mu)"
+)
 WINDOW_TEXT = {
     "shear_wave": "crack duration t_d = 2 R_max / (0.5 V_s), steps = ceil(t_d / timestep)",
     "steps": "crack duration window_steps steps",
@@ -51,16 +64,23 @@ def build_catalog(res: EventResult) -> xr.Dataset:
     src = np.array([source_type_2d(a, b) for a, b in eig], dtype=np.float64).reshape(ne)
     if "bond_energy" in c:
         energy = np.bincount(cl.event, weights=c["bond_energy"], minlength=ne).astype(np.float64)
-        energy_source = "sum of cracks.bond_energy (strain energy of the broken bonds)"
+        energy_source = (
+            "sum of cracks.bond_energy: strain energy of each broken parallel bond at failure, "
+            "(Fn^2 / (kn A) + Fs^2 / (ks A) + M^2 / (kn I)) / 2, A = 2 R t, I = 2/3 R^3 t"
+        )
     else:
         energy = np.full(ne, np.nan)
         energy_source = "unavailable: the cracks group has no bond_energy"
-    steps = (cl.end - cl.start + 1).astype(np.float64)
+    end = pe["end_step"].astype(np.int64)
+    trunc = pe["truncated"].astype(np.int8)
+    steps = (end - cl.start + 1).astype(np.float64)
     denom = np.maximum(pe["n_contacts"] * steps, 1.0)
     ev = ("event",)
     data = {
         "start_step": (ev, cl.start.astype(np.int64)),
-        "end_step": (ev, cl.end.astype(np.int64)),
+        "end_step": (ev, end),
+        "nominal_end_step": (ev, cl.end.astype(np.int64)),
+        "truncated": (ev, trunc),
         "start_time": (ev, start_time),
         "peak_step": (ev, pe["peak_step"].astype(np.int64)),
         "peak_time": (ev, start_time + (pe["peak_step"] - cl.start) * dt),
@@ -69,6 +89,7 @@ def build_catalog(res: EventResult) -> xr.Dataset:
         "first_crack": (ev, first.astype(np.int64)),
         "last_crack": (ev, last.astype(np.int64)),
         "n_cracks": (ev, count.astype(np.int64)),
+        "n_bodies": (ev, pe["n_bodies"].astype(np.int64)),
         "n_tensile": (ev, n_t),
         "n_shear": (ev, n_s),
         "m0": (ev, pe["m0"].astype(np.float64)),
@@ -94,11 +115,17 @@ def build_catalog(res: EventResult) -> xr.Dataset:
     ds.attrs = {
         "ae_config": json.dumps(cfg.model_dump(mode="json"), sort_keys=True),
         "cluster_rule": f"{cfg.cluster}: {RULE_TEXT[cfg.cluster]}",
-        "window_rule": f"{cfg.window}: {WINDOW_TEXT[cfg.window]}",
+        "window_rule": f"{cfg.window}: {WINDOW_TEXT[cfg.window]}{CLOSE_RULE}",
         "window_max": int(res.inputs.window_max),
         "timestep": float(dt),
         "n_cracks_used": int(c["step"].shape[0]),
         "sign_convention": SIGN_CONVENTION,
+        "source_type_rule": SOURCE_TYPE,
+        "n_truncated_window_max": int(np.sum(trunc == CUT_BY_WINDOW_MAX)),
+        "n_truncated_run_end": int(np.sum(trunc == CUT_BY_RUN_END)),
+        "layout_note": "store layout 2: body ids and body-wide taps"
+        if res.inputs.bodies
+        else LAYOUT1_NOTE,
         "eigenvalues": "closed form of eqs 19-20 on the symmetric part (arccos clipped, "
         "mean-shifted); M0 eq 18 maximum over the window; Mw eq 21 (2/3 log10 M0 - 6)",
         "energy_source": energy_source,

@@ -2,21 +2,23 @@
 
 Cracks are visited in time order (step, then row in ``cracks``).  A crack joins a still-open
 event, i.e. one whose window end ≥ the crack's step, when the rule says so; otherwise it opens a
-new event.  Rules (``ae.cluster``), each including the previous ones:
+new event.  A crack's sources are its two *bodies* (a free disc, or the whole crystal clump a
+seed belongs to); rules (``ae.cluster``), each including the previous ones:
 
 ``shared_disc``
-    the crack shares a source disc with the event (breaking a bond of one of the event's source
-    discs is the same condition, since both ends of a bond are the crack's source discs);
+    the crack shares a source body with the event (breaking a bond of one of the event's source
+    bodies is the same condition, since both ends of a bond are the crack's source bodies);
 ``contact``
-    or one of the crack's discs touches one of the event's source discs (it is the other body
-    of a contact tracked for the event, i.e. the crack breaks a bond in the event's contact ring);
+    or one of the crack's bodies touches one of the event's source bodies (it is the other body
+    of a contact tapped for the event, i.e. the crack breaks a bond in the event's contact ring);
 ``distance``
-    or the crack point lies within ``cluster_radii`` × R_max (the larger radius of the crack's
-    own source discs) of the event centre (mean of the event's crack points so far).
+    or the crack point lies within ``cluster_radii`` × R_max (the larger equivalent radius of
+    the crack's own source bodies) of the event centre (mean of the event's crack points so far).
 
-A join adds the crack's source discs (and their contact partners) to the event and extends its
+A join adds the crack's source bodies (and their contact partners) to the event and extends its
 window end to max(end, step + d) with d the crack's own duration.  When several open events
-qualify, the crack joins the one that opened first; events are never merged.
+qualify, the crack joins the one that opened first; events are never merged.  Body ids are only
+compared for equality (their values carry no meaning).
 """
 
 from __future__ import annotations
@@ -49,8 +51,8 @@ def cluster_cracks(
     step: IntArray,
     x: FloatArray,
     y: FloatArray,
-    disc_i: IntArray,
-    disc_j: IntArray,
+    body_i: IntArray,
+    body_j: IntArray,
     radius_i: FloatArray,
     radius_j: FloatArray,
     duration: IntArray,
@@ -61,8 +63,9 @@ def cluster_cracks(
 ) -> Clustering:
     """Group cracks into events; all arrays have shape (n_crack,) in ``cracks`` row order.
 
-    ``neighbour_ptr`` (n_crack + 1,) / ``neighbour_disc`` is a CSR list of the discs touching
-    each crack's source discs just before the break (needed by the ``contact`` and ``distance``
+    ``body_i``/``body_j`` are the source bodies.  ``neighbour_ptr`` (n_crack + 1,) /
+    ``neighbour_disc`` is a CSR list of the bodies touching each crack's source bodies just
+    before the break (needed by the ``contact`` and ``distance``
     rules).  ``step`` and ``duration`` in steps; ``x``, ``y``, radii in m.
     """
     if rule not in RULES:
@@ -83,7 +86,7 @@ def cluster_cracks(
     open_ev: list[int] = []
     for c in order.tolist():
         s = int(step[c])
-        di, dj = int(disc_i[c]), int(disc_j[c])
+        di, dj = int(body_i[c]), int(body_j[c])
         open_ev = [e for e in open_ev if ends[e] >= s]
         nb: set[int] = set()
         if use_contacts:

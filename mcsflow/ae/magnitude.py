@@ -11,7 +11,8 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-#: Gutenberg-Richter energy-magnitude relation log10 E[J] = 1.5 M + 4.8 (Gutenberg & Richter 1956)
+#: Gutenberg-Richter energy-magnitude relation log10 E[J] = 1.5 M + 4.8 (Gutenberg & Richter 1956,
+#: log10 E[erg] = 1.5 M + 11.8); applied to the bond strain energy released, not a radiated energy
 ENERGY_MAG_SLOPE = 1.5
 ENERGY_MAG_OFFSET = 4.8
 
@@ -26,8 +27,11 @@ def scalar_moment(m1: float, m2: float, m3: float) -> float:
 def source_type_2d(m1: float, m2: float) -> float:
     """Isotropic share R in percent from the in-plane eigenvalues (2-D form).
 
-    R = 100 tr(M) / (|tr(M)| + Σ |m_i - tr(M)/2|): +100 pure opening (explosive), -100 pure
-    closing, 0 pure shear (double couple).  0 for a zero tensor.
+    R = 100 tr(M) / (|tr(M)| + Σ |m_i - tr(M)/2|).  Reference values: +100 isotropic opening
+    (m, m); +50 uniaxial tensile dipole (m, 0), the tensor of one bond opening along its normal;
+    0 double couple (m, -m); -50 uniaxial closing (0, -m); -100 isotropic closing (-m, -m).
+    A tensile crack in an elastic solid, (λ + 2μ, λ), gives 100 (λ + μ) / (λ + 2μ).
+    0 for a zero tensor.
     """
     tr = m1 + m2
     den = abs(tr) + abs(m1 - tr / 2.0) + abs(m2 - tr / 2.0)

@@ -3,10 +3,11 @@
 Two parallel phases over independent pieces, each a module-level task that opens the store
 itself and returns small numpy arrays (so it runs the same in-process or on Dask workers):
 
-1. contact rings of the cracks (discs touching the source discs just before each break),
+1. contact rings of the cracks (bodies touching the source bodies just before each break),
    needed by the ``contact`` and ``distance`` clustering rules;
 2. moment tensors (eq 17) at every step of every event window, eigenvalues (eqs 19-20), M0
-   (eq 18) and the step of its maximum, for batches of whole events.
+   (eq 18), the window close (:func:`mcsflow.ae.tensor.close_windows`) and the peak, for
+   batches of whole events.
 
 Clustering itself (:mod:`mcsflow.ae.cluster`) is sequential in time and cheap.  Every event is
 computed from its own rows in a fixed order, so the catalog does not depend on how events are
@@ -25,7 +26,7 @@ import numpy.typing as npt
 
 from mcsflow.ae.cluster import Clustering, cluster_cracks
 from mcsflow.ae.store import open_group, read_rows
-from mcsflow.ae.tensor import accumulate_tensors, orient_and_key, peak_moments
+from mcsflow.ae.tensor import accumulate_tensors, close_windows
 from mcsflow.ae.windows import check_window_max, crack_durations
 from mcsflow.config.ae import AEConfig
 from mcsflow.errors import InputFileError
@@ -47,9 +48,17 @@ CRACK_VARS = (
     "tap_start",
     "tap_count",
 )
-OPTIONAL_CRACK_VARS = ("bond_energy",)
+OPTIONAL_CRACK_VARS = ("bond_energy", "body_i", "body_j")
 TAP_VARS = ("crack", "source", "other", "offset", "fx", "fy", "cx", "cy", "ref_fx", "ref_fy")
-RING_VARS = ("crack", "other", "offset")
+BODY_TAP_VARS = ("body", "other_body")
+RING_VARS = ("crack", "offset")
+
+#: note stored in the catalog attrs for a store written before body-wide taps (layout 1)
+LAYOUT1_NOTE = (
+    "store layout 1: no body ids (each disc taken as its own body; a crystal's other seeds are "
+    "not sources) and the taps hold only the contacts present at each break (contacts formed "
+    "during a window are missing); re-run the study for body-wide taps"
+)
 
 #: ``mapper(fn, items)`` runs ``fn(*item)`` for every item and returns the results in order
 Mapper = Callable[[Callable[..., Any], Sequence[tuple[Any, ...]]], list[Any]]
@@ -69,6 +78,7 @@ class RunInputs:
     window_max: int
     timestep: float
     n_taps: int
+    bodies: bool  # the store carries body ids (layout 2); else discs stand for bodies
 
 
 def load_inputs(path: str | os.PathLike[str]) -> RunInputs:
@@ -85,6 +95,10 @@ def load_inputs(path: str | os.PathLike[str]) -> RunInputs:
     names = list(CRACK_VARS) + [v for v in OPTIONAL_CRACK_VARS if v in cr.variables]
     # read the (committed) rows straight from zarr: no dask graph, no trip through a cluster
     cracks = read_rows(path, "cracks", names, [(0, int(cr.sizes.get("crack", 0)))])
+    bodies = "body_i" in cracks and all(v in taps.variables for v in BODY_TAP_VARS)
+    if not bodies:
+        cracks["body_i"] = cracks["disc_i"].astype(np.int64)
+        cracks["body_j"] = cracks["disc_j"].astype(np.int64)
     n_taps = int(taps.sizes.get("tap", 0))
     end = cracks["tap_start"] + cracks["tap_count"]
     if end.size and (int(cracks["tap_start"].min()) < 0 or int(end.max()) > n_taps):
@@ -95,6 +109,7 @@ def load_inputs(path: str | os.PathLike[str]) -> RunInputs:
         window_max=int(taps.attrs["window_max"]),
         timestep=float(taps.attrs["timestep"]),
         n_taps=n_taps,
+        bodies=bodies,
     )
 
 
@@ -115,12 +130,18 @@ def tap_ranges(tap_start: IntArray, tap_count: IntArray) -> list[tuple[int, int]
 
 
 # ----------------------------------------------------------------------------- phase 1: rings
-def task_rings(path: str, ranges: list[tuple[int, int]], crack_rows: IntArray) -> IntArray:
-    """(k, 2) array of (crack, other disc) at offset 0 for the given (sorted) crack rows."""
-    cols = read_rows(path, "ae_taps", list(RING_VARS), ranges)
+def task_rings(
+    path: str, ranges: list[tuple[int, int]], crack_rows: IntArray, bodies: bool = True
+) -> IntArray:
+    """(k, 2) array of (crack, other body) at offset 0 for the given (sorted) crack rows.
+
+    ``bodies=False`` (layout 1): the ``other`` disc stands for its body.
+    """
+    col = "other_body" if bodies else "other"
+    cols = read_rows(path, "ae_taps", [*RING_VARS, col], ranges)
     crack = cols["crack"].astype(np.int64)
-    keep = (cols["offset"] == 0) & (cols["other"] >= 0) & _member(crack, crack_rows)
-    pairs = np.stack([crack[keep], cols["other"][keep].astype(np.int64)], axis=1)
+    keep = (cols["offset"] == 0) & (cols[col] >= 0) & _member(crack, crack_rows)
+    pairs = np.stack([crack[keep], cols[col][keep].astype(np.int64)], axis=1)
     return np.unique(pairs, axis=0) if pairs.size else pairs.reshape(0, 2)
 
 
@@ -132,13 +153,13 @@ def _member(values: IntArray, sorted_set: IntArray) -> npt.NDArray[np.bool_]:
 
 
 def contact_rings(inp: RunInputs, cfg: AEConfig, mapper: Mapper) -> tuple[IntArray, IntArray]:
-    """CSR (ptr (n_crack + 1,), disc) of the discs touching each crack's source discs."""
+    """CSR (ptr (n_crack + 1,), body) of the bodies touching each crack's source bodies."""
     n = inp.cracks["step"].shape[0]
     items = []
     for lo in range(0, n, cfg.cracks_per_task):
         rows = np.arange(lo, min(n, lo + cfg.cracks_per_task), dtype=np.int64)
         ranges = tap_ranges(inp.cracks["tap_start"][rows], inp.cracks["tap_count"][rows])
-        items.append((inp.path, ranges, rows))
+        items.append((inp.path, ranges, rows, inp.bodies))
     parts = mapper(task_rings, items)
     pairs = np.concatenate(parts) if parts else np.zeros((0, 2), np.int64)
     pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
@@ -152,32 +173,40 @@ def task_events(path: str, spec: dict[str, Any]) -> dict[str, np.ndarray]:
     """Peak moment tensor of each event of one batch (eqs 17-20); see :mod:`mcsflow.ae.tensor`.
 
     ``spec``: ``ranges`` (tap rows), ``crack_rows`` (sorted), per crack ``crack_event`` (local
-    event), ``crack_step``, ``crack_rank`` (time order); per event ``t0``, ``t1``, ``xc``,
-    ``yc`` and the CSR ``disc_ptr``/``disc`` of its source discs.
+    event), ``crack_step``, ``crack_rank`` (time order); per event ``t0``, ``t1`` (nominal
+    window end), ``xc``, ``yc``; ``window_max``.  The tensor is built over [t0, tlim] with tlim
+    the last step that every crack of the event has taps for (its step plus its largest
+    recorded offset), then each window is closed by :func:`close_windows`.
     """
     cols = read_rows(path, "ae_taps", list(TAP_VARS), spec["ranges"])
     crack_rows: IntArray = spec["crack_rows"]
+    wmax = int(spec["window_max"])
     crack = cols["crack"].astype(np.int64)
     keep = _member(crack, crack_rows)
     local = np.searchsorted(crack_rows, crack[keep])
-    ev = spec["crack_event"][local]
-    t = spec["crack_step"][local] + cols["offset"][keep].astype(np.int64)
+    offset = cols["offset"][keep].astype(np.int64)
+    crack_ev: IntArray = spec["crack_event"]
+    crack_step: IntArray = spec["crack_step"]
     t0: IntArray = spec["t0"]
     t1: IntArray = spec["t1"]
-    inwin = t <= t1[ev]
+    ne = t0.shape[0]
+    # tap coverage: a crack without rows (taps off) counts as covered for W_max steps
+    maxoff = np.full(crack_rows.shape[0], -1, dtype=np.int64)
+    np.maximum.at(maxoff, local, offset)
+    cover = crack_step + np.where(maxoff >= 0, maxoff, wmax)
+    tlim = np.full(ne, np.iinfo(np.int64).max, dtype=np.int64)
+    np.minimum.at(tlim, crack_ev, cover)
+    tlim = np.maximum(tlim, t0)
+    ev = crack_ev[local]
+    t = crack_step[local] + offset
+    inwin = t <= tlim[ev]
     ev, t, local = ev[inwin], t[inwin], local[inwin]
     sel = {k: cols[k][keep][inwin] for k in TAP_VARS if k not in ("crack", "offset")}
     source = sel["source"].astype(np.int64)
     other = sel["other"].astype(np.int64)
-    ne = t0.shape[0]
-    discs: IntArray = spec["disc"]
-    disc_ev = np.repeat(np.arange(ne, dtype=np.int64), np.diff(spec["disc_ptr"]))
-    ncode = int(max(other.max(initial=0), source.max(initial=0), discs.max(initial=0))) + 1
-    codes = np.sort(disc_ev * ncode + discs)
-    ka, kb, sigma = orient_and_key(ev, source, other, codes, ncode)
     rank = spec["crack_rank"][local]
-    order = np.lexsort((sigma, rank, t, kb, ka, ev))
-    lengths = t1 - t0 + 1
+    order = np.lexsort((rank, t, other, source, ev))
+    lengths = tlim - t0 + 1
     ptr = np.zeros(ne + 1, dtype=np.int64)
     np.cumsum(lengths, out=ptr[1:])
     m = np.zeros((int(ptr[-1]), 4))
@@ -186,10 +215,9 @@ def task_events(path: str, spec: dict[str, Any]) -> dict[str, np.ndarray]:
     f64 = {k: np.ascontiguousarray(sel[k][order], dtype=np.float64) for k in TAP_VARS[4:]}
     accumulate_tensors(
         np.ascontiguousarray(ev[order]),
-        np.ascontiguousarray(ka[order]),
-        np.ascontiguousarray(kb[order]),
+        np.ascontiguousarray(source[order]),
+        np.ascontiguousarray(other[order]),
         np.ascontiguousarray(t[order]),
-        np.ascontiguousarray(sigma[order]),
         f64["fx"],
         f64["fy"],
         f64["cx"],
@@ -197,7 +225,7 @@ def task_events(path: str, spec: dict[str, Any]) -> dict[str, np.ndarray]:
         f64["ref_fx"],
         f64["ref_fy"],
         t0,
-        t1,
+        tlim,
         spec["xc"],
         spec["yc"],
         ptr,
@@ -206,13 +234,29 @@ def task_events(path: str, spec: dict[str, Any]) -> dict[str, np.ndarray]:
         ncontact,
     )
     out = {
+        "end_step": np.zeros(ne, dtype=np.int64),
+        "truncated": np.zeros(ne, dtype=np.int64),
         "peak_step": np.zeros(ne, dtype=np.int64),
         "m0": np.zeros(ne),
         "tensor": np.zeros((ne, 4)),
         "eig": np.zeros((ne, 2)),
         "antisym": np.zeros(ne),
     }
-    peak_moments(m, ptr, t0, out["peak_step"], out["m0"], out["tensor"], out["eig"], out["antisym"])
+    close_windows(
+        m,
+        ptr,
+        t0,
+        t1,
+        tlim,
+        wmax,
+        out["end_step"],
+        out["truncated"],
+        out["peak_step"],
+        out["m0"],
+        out["tensor"],
+        out["eig"],
+        out["antisym"],
+    )
     out["held"] = held
     out["n_contacts"] = ncontact
     return out
@@ -244,8 +288,8 @@ def compute_events(
         c["step"],
         c["x"],
         c["y"],
-        c["disc_i"],
-        c["disc_j"],
+        c["body_i"],
+        c["body_j"],
         c["radius_i"],
         c["radius_j"],
         dur,
@@ -278,6 +322,8 @@ def compute_events(
         per_event = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     else:
         per_event = {
+            "end_step": np.zeros(0, np.int64),
+            "truncated": np.zeros(0, np.int64),
             "peak_step": np.zeros(0, np.int64),
             "m0": np.zeros(0),
             "tensor": np.zeros((0, 4)),
@@ -288,6 +334,13 @@ def compute_events(
         }
     per_event["xc"], per_event["yc"] = xc, yc
     per_event["members"], per_event["member_ptr"] = members, mptr
+    per_event["n_bodies"] = np.array(
+        [
+            np.unique(np.concatenate([c["body_i"][members[a:b]], c["body_j"][members[a:b]]])).size
+            for a, b in zip(mptr[:-1].tolist(), mptr[1:].tolist(), strict=True)
+        ],
+        dtype=np.int64,
+    )
     return EventResult(inp, cfg, cl, dur, per_event)
 
 
@@ -307,13 +360,6 @@ def _batch_spec(
     srt = np.argsort(rows)
     rows_sorted = rows[srt]
     local_ev = cl.event[rows_sorted] - e_lo
-    disc_lists = []
-    dptr = np.zeros(e_hi - e_lo + 1, dtype=np.int64)
-    for k, e in enumerate(range(e_lo, e_hi)):
-        r = members[mptr[e] : mptr[e + 1]]
-        d = np.unique(np.concatenate([c["disc_i"][r], c["disc_j"][r]]).astype(np.int64))
-        disc_lists.append(d)
-        dptr[k + 1] = dptr[k] + d.size
     return {
         "ranges": tap_ranges(c["tap_start"][rows_sorted], c["tap_count"][rows_sorted]),
         "crack_rows": rows_sorted.astype(np.int64),
@@ -324,6 +370,5 @@ def _batch_spec(
         "t1": cl.end[e_lo:e_hi].copy(),
         "xc": xc[e_lo:e_hi].copy(),
         "yc": yc[e_lo:e_hi].copy(),
-        "disc_ptr": dptr,
-        "disc": np.concatenate(disc_lists) if disc_lists else np.zeros(0, np.int64),
+        "window_max": int(inp.window_max),
     }

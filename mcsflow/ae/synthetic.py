@@ -1,8 +1,8 @@
 """Synthetic run stores in the layout of ``docs/store-layout.md`` (``cracks`` + ``ae_taps``).
 
-For tests with known answers and for the benchmark; no engine involved.  Besides the documented
-variables the ``cracks`` group carries ``bond_energy`` (strain energy of the broken bond, J/m),
-which the energy magnitude needs and the layout does not list yet.
+For tests with known answers and for the benchmark; no engine involved.  Stores are written in
+layout 2 (body ids ``cracks.body_i/body_j``, ``ae_taps.body/other_body``, ``cracks.bond_energy``)
+unless ``layout=1`` asks for the older one without body ids.
 """
 
 from __future__ import annotations
@@ -27,7 +27,9 @@ class Contact:
     """One contact of a source disc: force on ``source`` and contact point per offset 0..W.
 
     ``force`` and ``point`` have shape (W + 1, 2) [N, m]; ``ref`` (2,) the force just before
-    the break [N].  ``other`` is a disc index or -1 - wall index.
+    the break [N] (0 for a contact that forms during the window).  ``other`` is a disc index or
+    -1 - wall index.  Rows are written for offsets ``start`` .. W (a contact formed at offset
+    ``start``).  ``body`` / ``other_body``: body ids (default: the disc ids, free discs).
     """
 
     source: int
@@ -35,6 +37,9 @@ class Contact:
     ref: tuple[float, float]
     force: FloatArray
     point: FloatArray
+    start: int = 0
+    body: int | None = None
+    other_body: int | None = None
 
 
 @dataclass(slots=True)
@@ -43,8 +48,10 @@ class StoreBuilder:
 
     window_max: int
     timestep: float = 1e-8
+    layout: int = 2
     cracks: list[dict[str, float | int]] = field(default_factory=list)
     contacts: list[list[Contact]] = field(default_factory=list)
+    last: list[int] = field(default_factory=list)
 
     def add_crack(
         self,
@@ -60,8 +67,14 @@ class StoreBuilder:
         radius_j: float = 1e-4,
         shear_wave_speed: float = 492.0,
         bond_energy: float = 1e-6,
+        body_i: int | None = None,
+        body_j: int | None = None,
+        last: int | None = None,
     ) -> int:
-        """Add one crack (row index returned); every contact needs W_max + 1 offsets."""
+        """Add one crack (row index returned); every contact needs W_max + 1 offsets.
+
+        ``last``: the taps stop at this offset (a crack near the end of the run); default W_max.
+        """
         for c in contacts:
             if c.force.shape != (self.window_max + 1, 2) or c.point.shape != c.force.shape:
                 raise ValueError("contact force/point must have shape (window_max + 1, 2)")
@@ -77,32 +90,39 @@ class StoreBuilder:
                 "radius_j": radius_j,
                 "shear_wave_speed": shear_wave_speed,
                 "bond_energy": bond_energy,
+                "body_i": disc_i if body_i is None else body_i,
+                "body_j": disc_j if body_j is None else body_j,
             }
         )
         self.contacts.append(contacts)
+        self.last.append(self.window_max if last is None else last)
         return len(self.cracks) - 1
 
     def write(self, path: str | os.PathLike[str], ae: dict[str, object] | None = None) -> None:
         """Write the store (root attrs, ``cracks``, ``ae_taps``) with ``committed_rows``."""
-        w1 = self.window_max + 1
         n = len(self.cracks)
         cols = {k: np.array([c[k] for c in self.cracks]) for k in self.cracks[0]} if n else {}
-        counts = np.array([len(cs) * w1 for cs in self.contacts], dtype=np.int64)
-        starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
         rows: dict[str, list[np.ndarray]] = {k: [] for k in _TAP_KEYS}
-        offs = np.arange(w1, dtype=np.int32)
+        counts = np.zeros(n, dtype=np.int64)
         for k, cs in enumerate(self.contacts):
             for c in cs:
-                rows["crack"].append(np.full(w1, k, np.int64))
-                rows["source"].append(np.full(w1, c.source, np.int64))
-                rows["other"].append(np.full(w1, c.other, np.int64))
+                offs = np.arange(c.start, self.last[k] + 1, dtype=np.int32)
+                nr = offs.size
+                counts[k] += nr
+                rows["crack"].append(np.full(nr, k, np.int64))
+                rows["source"].append(np.full(nr, c.source, np.int64))
+                rows["other"].append(np.full(nr, c.other, np.int64))
+                rows["body"].append(np.full(nr, c.source if c.body is None else c.body))
+                ob = c.other if c.other_body is None else c.other_body
+                rows["other_body"].append(np.full(nr, ob, np.int64))
                 rows["offset"].append(offs)
-                rows["fx"].append(c.force[:, 0])
-                rows["fy"].append(c.force[:, 1])
-                rows["cx"].append(c.point[:, 0])
-                rows["cy"].append(c.point[:, 1])
-                rows["ref_fx"].append(np.full(w1, c.ref[0]))
-                rows["ref_fy"].append(np.full(w1, c.ref[1]))
+                rows["fx"].append(c.force[offs, 0])
+                rows["fy"].append(c.force[offs, 1])
+                rows["cx"].append(c.point[offs, 0])
+                rows["cy"].append(c.point[offs, 1])
+                rows["ref_fx"].append(np.full(nr, c.ref[0]))
+                rows["ref_fy"].append(np.full(nr, c.ref[1]))
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
         taps = {k: _cat(v, _TAP_KEYS[k]) for k, v in rows.items()}
         step = cols.get("step", np.zeros(0)).astype(np.int64)
         cracks = {
@@ -122,9 +142,16 @@ class StoreBuilder:
             "radius_j": cols.get("radius_j", np.zeros(0)).astype(np.float64),
             "shear_wave_speed": cols.get("shear_wave_speed", np.zeros(0)).astype(np.float64),
             "bond_energy": cols.get("bond_energy", np.zeros(0)).astype(np.float64),
+            "body_i": cols.get("body_i", np.zeros(0)).astype(np.int64),
+            "body_j": cols.get("body_j", np.zeros(0)).astype(np.int64),
             "tap_start": starts if n else np.zeros(0, np.int64),
             "tap_count": counts if n else np.zeros(0, np.int64),
         }
+        if self.layout == 1:
+            for k in ("body_i", "body_j", "bond_energy"):
+                del cracks[k]
+            for k in ("body", "other_body"):
+                del taps[k]
         write_store(path, cracks, taps, self.window_max, self.timestep, ae=ae)
 
 
@@ -132,6 +159,8 @@ _TAP_KEYS: dict[str, type] = {
     "crack": np.int64,
     "source": np.int64,
     "other": np.int64,
+    "body": np.int64,
+    "other_body": np.int64,
     "offset": np.int32,
     "fx": np.float64,
     "fy": np.float64,
@@ -160,7 +189,7 @@ def write_store(
     root = zarr.open_group(str(path), mode="w", zarr_format=3)
     root.attrs.update(
         {
-            "mcsflow_schema_version": "1",
+            "mcsflow_schema_version": "2.0" if "body_i" in cracks else "1.0",
             "mcsflow_version": __version__,
             "config": json.dumps({"ae": ae or {}}),
             "package_versions": json.dumps({"numpy": np.__version__, "zarr": zarr.__version__}),
@@ -247,6 +276,8 @@ def random_store(
         "crack": np.repeat(np.arange(n_cracks, dtype=np.int64), nc * w1),
         "source": np.repeat(src.ravel(), w1),
         "other": np.repeat(oth.ravel(), w1),
+        "body": np.repeat(src.ravel(), w1),
+        "other_body": np.repeat(oth.ravel(), w1),
         "offset": np.tile(np.arange(w1, dtype=np.int32), n_cracks * nc),
         "fx": fx.ravel(),
         "fy": fy.ravel(),
@@ -273,6 +304,8 @@ def random_store(
         "radius_j": radius[:, 1].copy(),
         "shear_wave_speed": np.full(n_cracks, 492.0),
         "bond_energy": rng.uniform(1e-7, 1e-5, n_cracks),
+        "body_i": disc_i.astype(np.int64),
+        "body_j": disc_j.astype(np.int64),
         "tap_start": np.arange(n_cracks, dtype=np.int64) * nc * w1,
         "tap_count": count,
     }

@@ -1,23 +1,25 @@
 """Moment tensors of AE events from recorded contact forces (paper eq 17) and their maximum.
 
-For an event with source discs S, centre (x_c, y_c) and window [t0, t1] (steps), at every step t
+An event's source is a set of *bodies* (a free disc, or a whole crystal clump): the two bodies
+of every crack of the event.  At every step t of the event window [t0, t_end]
 
-    M_ij(t) = Σ_contacts ΔF_i(t) R_j(t),   ΔF = F(t) - F(t_join),   R = contact point - centre,
+    M_ij(t) = Σ_rows ΔF_i(t) R_j(t),   ΔF = F(t) - F_ref,   R = contact point - event centre,
 
-over the contacts of all source discs, each physical contact counted once:
+where each row is one contact of a member disc of a source body (``source``) with another body
+(``other``), and F is the force the source disc *exerts* on the other body (minus the stored
+force on ``source``).  Every contact of a source body is taken from its own side, so a contact
+between two source bodies enters twice with opposite forces at the same point and cancels, as
+internal forces do; nothing depends on how the discs are numbered.  Per key (source, other):
 
-* a contact tracked by several cracks of the event (the same source disc, or both of its ends
-  being source discs) is one term; its reference force is the one recorded just before the
-  first crack that tracked it (the force before it joined the event) and it contributes from
-  that crack's step on;
-* sign convention: F is the force the source disc exerts on the other body (minus the stored
-  force on ``source``), so an opening crack gives a positive trace (explosive, seismological
-  convention).  For a contact between two source discs, F is the force the lower-indexed disc
-  exerts on the higher-indexed one;
-* if no crack of the event recorded the contact at some step of the window (the window of a
-  clustered event can outlast the first crack's taps by more than W_max), its last recorded
-  force and contact point are held; the number of held contact-steps is returned as a
-  diagnostic.
+* rows recorded by several cracks of the event are one term; its reference is the one of the
+  first crack that recorded it (the force just before its body joined the event, 0 for a contact
+  that formed later) and it contributes from that row's step on; at a step recorded by several
+  cracks the earliest crack's row is used (all records of one physical contact agree);
+* between two recorded steps the last recorded force and point are held (a store written by
+  this engine has no such gap; the count is returned as a diagnostic).
+
+The sums use Neumaier's compensated summation, so the catalog does not depend on the order of
+the terms (a renumbering of the discs reorders them) beyond a few ulps of the result.
 
 Tensors are stored as (Mxx, Mxy, Myx, Myy) with Mxy = Σ ΔF_x R_y [N·m per m thickness].
 """
@@ -34,6 +36,23 @@ from mcsflow.ae.magnitude import scalar_moment
 IntArray = npt.NDArray[np.int64]
 FloatArray = npt.NDArray[np.float64]
 
+#: values of the catalog's ``truncated`` flag
+COMPLETE = 0
+CUT_BY_WINDOW_MAX = 1
+CUT_BY_RUN_END = 2
+
+
+@njit(cache=True, inline="always")
+def _add(m: FloatArray, c: FloatArray, p: int, q: int, x: float) -> None:
+    """Neumaier step: m[p, q] += x with the lost low part kept in c[p, q]."""
+    s = m[p, q]
+    t = s + x
+    if abs(s) >= abs(x):
+        c[p, q] += (s - t) + x
+    else:
+        c[p, q] += (x - t) + s
+    m[p, q] = t
+
 
 @njit(cache=True)
 def accumulate_tensors(
@@ -41,7 +60,6 @@ def accumulate_tensors(
     ka: IntArray,
     kb: IntArray,
     t: IntArray,
-    sigma: FloatArray,
     fx: FloatArray,
     fy: FloatArray,
     cx: FloatArray,
@@ -49,7 +67,7 @@ def accumulate_tensors(
     rfx: FloatArray,
     rfy: FloatArray,
     t0: IntArray,
-    t1: IntArray,
+    tlim: IntArray,
     xc: FloatArray,
     yc: FloatArray,
     ptr: IntArray,
@@ -57,12 +75,14 @@ def accumulate_tensors(
     held: IntArray,
     ncontact: IntArray,
 ) -> None:
-    """Eq 17 over rows sorted by (event, contact key, step, crack rank); fills ``m`` in place.
+    """Eq 17 over rows sorted by (event, source, other, step, crack rank); fills ``m``.
 
-    Rows: shape (n,), step ``t`` absolute, all within [t0[ev], t1[ev]].  ``m`` has shape
-    (ptr[-1], 4), row ptr[e] + (t - t0[e]) for event e at step t.
+    Rows: shape (n,), ``fx, fy`` the stored force on the source disc, step ``t`` absolute, all
+    within [t0[ev], tlim[ev]].  ``m`` has shape (ptr[-1], 4), row ptr[e] + (t - t0[e]) for event
+    e at step t; it holds the compensated sums on return.
     """
     n = ev.shape[0]
+    comp = np.zeros_like(m)
     i = 0
     while i < n:
         e = ev[i]
@@ -71,16 +91,17 @@ def accumulate_tensors(
         j = i + 1
         while j < n and ev[j] == e and ka[j] == a and kb[j] == b:
             j += 1
-        refx = sigma[i] * rfx[i]
-        refy = sigma[i] * rfy[i]
+        refx = rfx[i]
+        refy = rfy[i]
         ncontact[e] += 1
-        tend = t1[e]
+        tend = tlim[e]
         base = ptr[e] - t0[e]
         k = i
         while k < j:
             tk = t[k]
-            dfx = sigma[k] * fx[k] - refx
-            dfy = sigma[k] * fy[k] - refy
+            # exerted force change: -(F_on_source - F_ref)
+            dfx = refx - fx[k]
+            dfy = refy - fy[k]
             rx = cx[k] - xc[e]
             ry = cy[k] - yc[e]
             k2 = k + 1
@@ -95,78 +116,95 @@ def accumulate_tensors(
             myy = dfy * ry
             for tt in range(tk, tnext):
                 p = base + tt
-                m[p, 0] += mxx
-                m[p, 1] += mxy
-                m[p, 2] += myx
-                m[p, 3] += myy
+                _add(m, comp, p, 0, mxx)
+                _add(m, comp, p, 1, mxy)
+                _add(m, comp, p, 2, myx)
+                _add(m, comp, p, 3, myy)
             held[e] += tnext - tk - 1
             k = k2
         i = j
+    for p in range(m.shape[0]):
+        for q in range(4):
+            m[p, q] += comp[p, q]
+
+
+@njit(cache=True, inline="always")
+def _m0_at(m: FloatArray, p: int) -> float:
+    sym = 0.5 * (m[p, 1] + m[p, 2])
+    l1, l2 = eig_sym2(m[p, 0], m[p, 3], sym)
+    return scalar_moment(l1, l2, 0.0)
 
 
 @njit(cache=True)
-def peak_moments(
+def close_windows(
     m: FloatArray,
     ptr: IntArray,
     t0: IntArray,
+    t1: IntArray,
+    tlim: IntArray,
+    window_max: int,
+    end_step: IntArray,
+    truncated: IntArray,
     peak_step: IntArray,
     peak_m0: FloatArray,
     peak_tensor: FloatArray,
     peak_eig: FloatArray,
     peak_anti: FloatArray,
 ) -> None:
-    """Eqs 18-20 at every step of each event window; keep the step of the largest M0.
+    """Close each event window so that it holds the peak; eqs 18-20 at the peak.
 
-    For event e (rows ptr[e]..ptr[e+1]-1 of ``m``): eigenvalues of the symmetric part by the
-    closed form, M0(t) by eq 18, the first step of the maximum, the tensor there, its in-plane
-    eigenvalues (m1 ≥ m2) and the antisymmetric share |M12 - M21| / 2 / ||M||_F.
+    Event e has M(t) for t in [t0[e], tlim[e]] (rows ptr[e]..ptr[e+1]-1 of ``m``; tlim is the
+    last step every crack of the event has taps for) and the nominal window end t1[e] from
+    clustering.  Rule: the window ends at t1; if the scalar moment M0 reaches its maximum over
+    [t0, t1] only at t1 (still rising), the window is extended step by step to the first step
+    at which M0 is below the maximum so far, so the peak is inside the window and followed by a
+    lower value.  A window that needs steps beyond tlim ends at tlim and is flagged
+    ``truncated``: :data:`CUT_BY_WINDOW_MAX` when tlim = t0 + W_max, else
+    :data:`CUT_BY_RUN_END` (the taps of a crack stopped at the end of the run).
+
+    The peak is the first step of the maximum M0 inside the closed window; the tensor there,
+    its in-plane eigenvalues (m1 ≥ m2) and the antisymmetric share |M12 - M21| / 2 / ||M||_F.
     """
     ne = ptr.shape[0] - 1
     for e in range(ne):
+        lim = tlim[e]
+        reason = CUT_BY_WINDOW_MAX if lim >= t0[e] + window_max else CUT_BY_RUN_END
+        nominal = t1[e]
+        cut = nominal > lim
+        stop = lim if cut else nominal
         best = -1.0
         bp = ptr[e]
-        for p in range(ptr[e], ptr[e + 1]):
-            sym = 0.5 * (m[p, 1] + m[p, 2])
-            l1, l2 = eig_sym2(m[p, 0], m[p, 3], sym)
-            m0 = scalar_moment(l1, l2, 0.0)
-            if m0 > best:
-                best = m0
+        for p in range(ptr[e], ptr[e] + stop - t0[e] + 1):
+            v = _m0_at(m, p)
+            if v > best:
+                best = v
                 bp = p
-                peak_eig[e, 0] = l1
-                peak_eig[e, 1] = l2
+        end = stop
+        flag = reason if cut else COMPLETE
+        if not cut and bp == ptr[e] + stop - t0[e]:
+            # still rising at the nominal end: extend to the first lower value
+            flag = reason
+            end = lim
+            for t in range(stop + 1, lim + 1):
+                p = ptr[e] + t - t0[e]
+                v = _m0_at(m, p)
+                if v < best:
+                    end = t
+                    flag = COMPLETE
+                    break
+                if v > best:
+                    best = v
+                    bp = p
+        end_step[e] = end
+        truncated[e] = flag
         peak_m0[e] = best
         peak_step[e] = t0[e] + bp - ptr[e]
+        sym = 0.5 * (m[bp, 1] + m[bp, 2])
+        l1, l2 = eig_sym2(m[bp, 0], m[bp, 3], sym)
+        peak_eig[e, 0] = l1
+        peak_eig[e, 1] = l2
         for q in range(4):
             peak_tensor[e, q] = m[bp, q]
         norm = np.sqrt(m[bp, 0] ** 2 + m[bp, 1] ** 2 + m[bp, 2] ** 2 + m[bp, 3] ** 2)
         anti = 0.5 * abs(m[bp, 1] - m[bp, 2])
         peak_anti[e] = anti / norm if norm > 0.0 else 0.0
-
-
-def orient_and_key(
-    ev: IntArray,
-    source: IntArray,
-    other: IntArray,
-    event_disc_codes: IntArray,
-    n_disc_code: int,
-) -> tuple[IntArray, IntArray, FloatArray]:
-    """Contact keys (ka, kb) and orientation signs of tap rows for de-duplication.
-
-    ``event_disc_codes`` is the sorted array of ev * n_disc_code + disc for every source disc
-    of every event.  Disc–disc contacts whose both ends are source discs of the row's event get
-    the unordered key (min, max) and sign -1 if ``source`` is the lower index else +1; all
-    others the key (source, other) and sign -1 (force exerted by the source disc).
-    """
-    code = ev * n_disc_code + np.maximum(other, 0)
-    pos = np.searchsorted(event_disc_codes, code)
-    pos = np.minimum(pos, max(event_disc_codes.shape[0] - 1, 0))
-    if event_disc_codes.size:
-        both = (other >= 0) & (event_disc_codes[pos] == code)
-    else:
-        both = np.zeros(other.shape, dtype=bool)
-    lo = np.minimum(source, other)
-    hi = np.maximum(source, other)
-    ka = np.where(both, lo, source)
-    kb = np.where(both, hi, other)
-    sigma = np.where(both & (source == hi), 1.0, -1.0)
-    return ka, kb, sigma

@@ -243,3 +243,25 @@ def b_value(
     values, counts = cumulative_counts(above)
     b_lsq = float(-np.polyfit(values, np.log10(counts), 1)[0]) if values.size >= 2 else nan
     return GutenbergRichter(a, b, b_err, b_lsq, mc_used, n, "ok")
+
+
+def catalog_note(truncated: np.ndarray | None, mw: np.ndarray) -> str:
+    """One line on what the Mw statistics keep and leave out of an AE catalog.
+
+    ``truncated``: the catalog's flag (0 complete, 1 cut by W_max, 2 cut by the end of the run;
+    ``None`` for a catalog without it).  Truncated events are kept (their M0 is a lower bound);
+    events without a finite Mw (M0 = 0) are left out.
+    """
+    m = np.asarray(mw, dtype=np.float64)
+    n = int(m.size)
+    dropped = int(np.sum(~np.isfinite(m)))
+    text = f"Mw statistics: {n - dropped} of {n} events"
+    if dropped:
+        text += f" ({dropped} without a finite Mw left out)"
+    if truncated is not None:
+        t = np.asarray(truncated)
+        text += (
+            f"; kept {int(np.sum(t == 1))} cut by W_max and {int(np.sum(t == 2))} cut by the end "
+            "of the run (M0 a lower bound)"
+        )
+    return text

@@ -24,7 +24,13 @@ from mcsflow.analysis.cloud_maps import Method, cloud_maps, specimen_extent
 from mcsflow.analysis.crack_growth import GrowthFit, cumulative_cracks, fit_growth
 from mcsflow.analysis.force_chains import ForceSegments, ForceStats, force_segments, force_stats
 from mcsflow.analysis.macro import MacroParameters, table3
-from mcsflow.analysis.magnitude_stats import GutenbergRichter, MwHistogram, b_value, mw_histogram
+from mcsflow.analysis.magnitude_stats import (
+    GutenbergRichter,
+    MwHistogram,
+    b_value,
+    catalog_note,
+    mw_histogram,
+)
 from mcsflow.analysis.points import MonitoringPoint, monitoring_points
 from mcsflow.errors import InputFileError
 from mcsflow.io import open_run, write_group_atomic
@@ -217,6 +223,8 @@ def analyse_store(
     else:
         hist = mw_histogram(events["mw"].values, bin_width=bin_width)
         gr = b_value(events["mw"].values)
+        trunc = events["truncated"].values if "truncated" in events else None
+        notes.append(catalog_note(trunc, events["mw"].values))
         if extent is not None:
             maps = cloud_maps(events, points, extent, nx=map_nx, method=map_method)
         else:

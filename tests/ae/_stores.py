@@ -38,10 +38,13 @@ def four_contacts(
     """Four contacts at (±a, 0), (0, ±a) of one source disc with a known tensor.
 
     ``shear``: M = [[0, 2fa], [2fa, 0]] (double couple, eigenvalues ±2fa);
-    ``open``: M = 2fa I (isotropic, positive trace); ``close``: M = -2fa I.
+    ``open``: M = 2fa I (isotropic, positive trace); ``close``: M = -2fa I;
+    ``uniaxial``: M = diag(2fa, 0) (the two x contacts push out, the y contacts do not change).
     """
     if kind == "shear":
         changes = [(0.0, f), (0.0, -f), (f, 0.0), (-f, 0.0)]
+    elif kind == "uniaxial":
+        changes = [(f, 0.0), (-f, 0.0), (0.0, 0.0), (0.0, 0.0)]
     elif kind == "open":
         changes = [(f, 0.0), (-f, 0.0), (0.0, f), (0.0, -f)]
     elif kind == "close":
