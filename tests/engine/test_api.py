@@ -69,3 +69,37 @@ def test_from_config_uses_engine_section(table: MaterialTable) -> None:
     assert np.isclose(sim.dt, 0.5 * sim.critical_timestep(), rtol=1e-12)
     assert sim.window_max == 30
     assert sim._fp[2] == 0.2 * R
+
+
+PUBLIC_API = {
+    "run", "dt", "step", "time", "damping", "window_max", "n_rebuilds", "from_config",
+    "from_state", "get_state", "install_bonds", "candidate_pairs", "add_wall",
+    "set_wall_velocity", "remove_walls", "wall_positions", "wall_forces", "wall_contact_counts",
+    "wall_stress", "mean_wall_stress", "scale_radii", "set_radii", "contact_counts",
+    "kinetic_energy", "strain_energy", "unbalanced_force_ratio", "critical_timestep", "contacts",
+    "crack_counts", "drain_cracks", "drain_taps",
+}  # fmt: skip
+"""Public names of ``Simulation`` before it was split into mixins (docs/engine.md, module map)."""
+
+
+def test_split_keeps_the_public_api(table: MaterialTable) -> None:
+    """Every public method and property of the one-class Simulation is still there, callable
+    from the class the package exports, and each concept lives in its own module."""
+    import mcsflow.engine.simulation as simulation_module
+    from mcsflow.engine import CRACK_COLUMNS, TAP_COLUMNS
+
+    public = {k for k in dir(Simulation) if not k.startswith("_")}
+    assert public >= PUBLIC_API, sorted(PUBLIC_API - public)
+    assert simulation_module.pairs_within is pairs_within  # old import path still works
+    assert simulation_module.CRACK_COLUMNS is CRACK_COLUMNS
+    assert simulation_module.TAP_COLUMNS is TAP_COLUMNS
+    owner = {k: next(c for c in Simulation.__mro__ if k in vars(c)).__module__ for k in public}
+    assert owner["drain_taps"] == "mcsflow.engine.events"
+    assert owner["critical_timestep"] == "mcsflow.engine.diagnostics"
+    assert owner["add_wall"] == "mcsflow.engine.bodies"
+    assert owner["get_state"] == "mcsflow.engine.restart"
+    assert owner["run"] == "mcsflow.engine.simulation"
+    st = DemState.from_arrays([0.0, 2.0 * R], [0.0, 0.0], [R, R])
+    sim = Simulation(st, table, damping=0.7)
+    sim.run(3)
+    assert sim.step == 3 and sim.time == 3 * sim.dt

@@ -1,0 +1,219 @@
+"""The engine's model state and buffers: the arrays the kernels work on, and how they grow.
+
+:class:`ModelBuffers` is the base of :class:`~mcsflow.engine.Simulation`: it owns the
+:class:`~mcsflow.engine.DemState`, the per-disc force buffers, the neighbour lists with their
+contact history (disc pairs and disc-wall pairs), the bond history and outputs, the int64 counter
+vector ``_iv`` and the float64 parameter vector ``_fp`` (indices in ``kernels.layout``). It packs
+them into the kernels' namedtuple bundles, rebuilds the neighbour lists (growing the arrays when a
+kernel asks for more room) and sets numba's thread count around each compiled call. The crack and
+AE-tap buffers are allocated by :class:`~mcsflow.engine.events.EventOutput`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numba
+import numpy as np
+import numpy.typing as npt
+
+from mcsflow.engine.kernels import layout as L
+from mcsflow.engine.kernels.step import do_rebuild
+from mcsflow.engine.kernels.taps import relink_taps
+from mcsflow.engine.state import DemState
+from mcsflow.errors import RunError
+from mcsflow.materials import MaterialTable
+
+F64 = npt.NDArray[np.float64]
+I64 = npt.NDArray[np.int64]
+
+_PAIR_FIELDS = {"pi": np.int64, "pj": np.int64, "fx": np.float64, "fy": np.float64,
+                "ti": np.float64, "tj": np.float64, "in_idx": np.int64}  # fmt: skip
+_WC_FIELDS = {"d": np.int64, "w": np.int64, "fx": np.float64, "fy": np.float64,
+              "tq": np.float64}  # fmt: skip
+
+
+def grow_array(a: np.ndarray, cap: int) -> np.ndarray:
+    """Copy of ``a`` with its last axis grown to ``cap`` (zeros appended)."""
+    shape = (*a.shape[:-1], cap)
+    out = np.zeros(shape, dtype=a.dtype)
+    out[..., : a.shape[-1]] = a
+    return out
+
+
+class ModelBuffers:
+    """Arrays of a running model and their bookkeeping (base of the Simulation mixins)."""
+
+    state: DemState
+    table: MaterialTable
+    threads: int
+    _classes: Any
+    _iv: I64
+    _fp: F64
+    _disc_f: dict[str, np.ndarray]
+    _pairs: dict[str, np.ndarray]
+    _wc: dict[str, np.ndarray]
+    _wall_ref: dict[str, np.ndarray]
+    _bond_hist: dict[str, np.ndarray]
+    _bond_out: dict[str, np.ndarray]
+    _taps: dict[str, np.ndarray]
+    _badj_ptr: I64
+    _badj: I64
+
+    @property
+    def step(self) -> int:
+        """Steps completed."""
+        return int(self._iv[L.IV_STEP])
+
+    @property
+    def dt(self) -> float:
+        """Time step Δt [s]."""
+        return float(self._fp[L.FP_DT])
+
+    def _alloc(self, n: int) -> None:
+        """Zeroed force, contact and bond buffers: ``n`` discs, the state's walls and bonds."""
+        s = self.state
+        cap_p = max(16, 4 * n)
+        self._disc_f = {k: np.zeros(n) for k in ("fx", "fy", "tq")}
+        self._disc_f["xref"] = np.full(n, np.inf)
+        self._disc_f["yref"] = np.full(n, np.inf)
+        self._pairs: dict[str, np.ndarray] = {
+            k: np.zeros(cap_p, dtype=dt) for k, dt in _PAIR_FIELDS.items()
+        }
+        self._pairs["fs"] = np.zeros((2, cap_p))
+        self._pairs["ptr"] = np.zeros(n + 1, dtype=np.int64)
+        self._pairs["in_ptr"] = np.zeros(n + 1, dtype=np.int64)
+        cap_w = 64
+        self._wc: dict[str, np.ndarray] = {
+            k: np.zeros(cap_w, dtype=dt) for k, dt in _WC_FIELDS.items()
+        }
+        self._wc["fs"] = np.zeros((2, cap_w))
+        self._wc["ptr"] = np.zeros(n + 1, dtype=np.int64)
+        self._wall_ref = {
+            "xref": np.full(s.n_walls, np.inf),
+            "yref": np.full(s.n_walls, np.inf),
+        }
+        self._bond_hist = {k: np.zeros((2, s.n_bonds)) for k in ("fn", "fs", "m")}
+        for k in ("fn", "fs", "m"):
+            self._bond_hist[k][0] = getattr(s, f"bond_{k}")
+        self._bond_out = {k: np.zeros(s.n_bonds) for k in ("fx", "fy", "ti", "tj")}
+        self._bond_out["brk"] = np.zeros(s.n_bonds, dtype=np.int64)
+        self._bond_adj()
+
+    def _bond_adj(self) -> None:
+        s = self.state
+        n = s.n_discs
+        nb = s.n_bonds
+        discs = np.concatenate([s.bond_i, s.bond_j])
+        ids = np.concatenate([np.arange(nb), np.arange(nb)]).astype(np.int64)
+        order = np.lexsort((ids, discs))
+        ptr = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(discs, minlength=n), out=ptr[1:])
+        self._badj_ptr = ptr
+        # entry b: the disc is bond_i[b]; entry -1 - b: it is bond_j[b]
+        role_j = np.concatenate([np.zeros(nb, dtype=bool), np.ones(nb, dtype=bool)])
+        enc = np.where(role_j, -1 - ids, ids)
+        self._badj = np.ascontiguousarray(enc[order])
+
+    def _bundles(self) -> tuple[Any, ...]:
+        s = self.state
+        f = self._disc_f
+        D = L.Discs(
+            s.x, s.y, s.theta, s.vx, s.vy, s.omega, s.radius, s.mass, s.inertia, s.material,
+            s.clump, f["fx"], f["fy"], f["tq"], f["xref"], f["yref"],
+        )  # fmt: skip
+        C = L.Clumps(
+            s.clump_x, s.clump_y, s.clump_theta, s.clump_vx, s.clump_vy, s.clump_omega,
+            s.clump_mass, s.clump_inertia, s.clump_ptr, s.clump_members, s.clump_dx, s.clump_dy,
+        )  # fmt: skip
+        W = L.Walls(
+            s.wall_x0, s.wall_y0, s.wall_x1, s.wall_y1, s.wall_vx, s.wall_vy, s.wall_active,
+            self._wall_ref["xref"], self._wall_ref["yref"],
+        )  # fmt: skip
+        p = self._pairs
+        P = L.Pairs(
+            p["ptr"], p["pi"], p["pj"], p["fs"], p["fx"], p["fy"], p["ti"], p["tj"],
+            p["in_ptr"], p["in_idx"],
+        )  # fmt: skip
+        w = self._wc
+        WC = L.WallC(w["ptr"], w["d"], w["w"], w["fs"], w["fx"], w["fy"], w["tq"])
+        h = self._bond_hist
+        o = self._bond_out
+        B = L.Bonds(
+            s.bond_i, s.bond_j, s.bond_class, s.bond_rbar, s.bond_kn, s.bond_ks, s.bond_ten,
+            s.bond_coh, self._tanphi, s.bond_beta, h["fn"], h["fs"], h["m"], s.bond_state,
+            o["fx"], o["fy"], o["ti"], o["tj"], o["brk"], self._badj_ptr, self._badj,
+        )  # fmt: skip
+        T = L.Taps(*(self._taps[k] for k in L.Taps._fields))
+        return D, C, W, P, WC, B, T
+
+    @property
+    def _tanphi(self) -> F64:
+        tp = getattr(self, "_tanphi_cache", None)
+        if tp is None or tp.shape[0] != self.state.n_bonds:
+            tp = np.tan(np.radians(self.state.bond_phi))
+            self._tanphi_cache = tp
+        return tp
+
+    def _bundles_forces(self) -> tuple[Any, ...]:
+        D, _C, W, P, WC, B, _T = self._bundles()
+        return D, W, P, WC, B, self._classes, self._iv, self._fp
+
+    def _rebuild(self) -> int:
+        while True:
+            D, _C, W, P, WC, B, T = self._bundles()
+            with self._threads():
+                st = int(do_rebuild(D, W, P, WC, self._iv, self._fp))
+                if st == L.ST_OK:
+                    relink_taps(P, WC, B, T, self._iv)
+            if st == L.ST_NEED_PAIRS:
+                self._grow_pairs(int(self._iv[L.IV_NEED]))
+            elif st == L.ST_NEED_WALLC:
+                self._grow_wc(int(self._iv[L.IV_NEED]))
+            else:
+                return st
+
+    def _grow_pairs(self, need: int) -> None:
+        cap = int(need * 1.25) + 16
+        for k in (*_PAIR_FIELDS, "fs"):
+            self._pairs[k] = grow_array(self._pairs[k], cap)
+
+    def _grow_wc(self, need: int) -> None:
+        cap = int(need * 1.5) + 16
+        for k in (*_WC_FIELDS, "fs"):
+            self._wc[k] = grow_array(self._wc[k], cap)
+
+    def _status(self, st: int) -> None:
+        if st == L.ST_RUNAWAY:
+            d = int(self._iv[L.IV_BAD_DISC])
+            raise RunError(
+                f"engine: disc {d} ran away (NaN or speed > {self._fp[L.FP_VMAX]:g} m/s) "
+                f"at step {int(self._iv[L.IV_BAD_STEP])}; reduce the time step or check the model"
+            )
+
+    def _sync_bonds(self) -> None:
+        p = int(self._iv[L.IV_PARITY])
+        s = self.state
+        s.bond_fn[:] = self._bond_hist["fn"][p]
+        s.bond_fs[:] = self._bond_hist["fs"][p]
+        s.bond_m[:] = self._bond_hist["m"][p]
+
+    def _threads(self) -> ThreadScope:
+        return ThreadScope(self.threads)
+
+
+class ThreadScope:
+    """Set numba's thread count for the duration of a kernel call (0 = leave as is)."""
+
+    def __init__(self, threads: int) -> None:
+        self.threads = threads
+        self.old = 0
+
+    def __enter__(self) -> None:
+        if self.threads > 0:
+            self.old = numba.get_num_threads()
+            numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
+
+    def __exit__(self, *exc: object) -> None:
+        if self.threads > 0:
+            numba.set_num_threads(self.old)

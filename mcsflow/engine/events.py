@@ -1,0 +1,197 @@
+"""Event output of a running model: the crack and AE-tap buffers the kernels fill, and how their
+rows are collected and handed out (``drain_cracks``, ``drain_taps``).
+
+:class:`EventOutput` is a mixin of :class:`~mcsflow.engine.Simulation`. A crack is handed out once
+its tap window (W_max steps) has passed; its tap rows are contiguous and counted over the whole run
+(docs/store-layout.md ``cracks`` and ``ae_taps``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from mcsflow.engine.buffers import ModelBuffers, grow_array
+from mcsflow.engine.kernels import layout as L
+from mcsflow.materials import Material, poisson_from_kratio, shear_wave_speed
+
+F64 = npt.NDArray[np.float64]
+I64 = npt.NDArray[np.int64]
+
+CRACK_COLUMNS: tuple[str, ...] = (
+    "step", "time", "x", "y", "bond", "disc_i", "disc_j", "mode", "bond_class", "fn", "fs",
+    "moment", "radius_i", "radius_j", "shear_wave_speed", "tap_start", "tap_count",
+)  # fmt: skip
+"""Columns of :meth:`Simulation.drain_cracks` (docs/store-layout.md ``cracks``)."""
+
+TAP_COLUMNS: tuple[str, ...] = (
+    "crack", "source", "other", "offset", "fx", "fy", "cx", "cy", "ref_fx", "ref_fy",
+)  # fmt: skip
+"""Columns of :meth:`Simulation.drain_taps` (docs/store-layout.md ``ae_taps``)."""
+
+_CRACK_DTYPES = {"step": np.int64, "bond": np.int64, "disc_i": np.int64, "disc_j": np.int64,
+                 "mode": np.int8, "bond_class": np.int8, "tap_start": np.int64,
+                 "tap_count": np.int64}  # fmt: skip
+_TAP_DTYPES = {"crack": np.int64, "source": np.int64, "other": np.int64, "offset": np.int32}
+
+_TAP_FIELDS = {
+    "c_step": np.int64, "c_bond": np.int64, "c_i": np.int64, "c_j": np.int64,
+    "c_mode": np.int64, "c_x": np.float64, "c_y": np.float64, "c_fn": np.float64,
+    "c_fs": np.float64, "c_m": np.float64,
+    "t_crack": np.int64, "t_source": np.int64, "t_other": np.int64, "t_offset": np.int64,
+    "t_fx": np.float64, "t_fy": np.float64, "t_cx": np.float64, "t_cy": np.float64,
+    "t_rfx": np.float64, "t_rfy": np.float64,
+    "a_crack": np.int64, "a_source": np.int64, "a_other": np.int64, "a_step0": np.int64,
+    "a_rfx": np.float64, "a_rfy": np.float64, "a_pair": np.int64, "a_bond": np.int64,
+}  # fmt: skip
+
+
+class EventOutput(ModelBuffers):
+    """Crack and AE-tap rows of the model (mixin of :class:`~mcsflow.engine.Simulation`)."""
+
+    _pending_cracks: list[dict[str, np.ndarray]]
+    _pending_taps: list[dict[str, np.ndarray]]
+    _tap_rows_out: int
+    _crack_rows_out: int
+
+    def _alloc_taps(self, cap_c: int, cap_t: int) -> None:
+        """Zeroed crack (``cap_c`` rows), active-entry and tap (``cap_t`` rows) buffers."""
+        cap_a = max(4, cap_t // 16)
+        self._taps = {
+            k: np.zeros(cap_c if k[0] == "c" else cap_a if k[0] == "a" else cap_t, dtype=dt)
+            for k, dt in _TAP_FIELDS.items()
+        }
+
+    def _grow_taps(self, need: int) -> None:
+        t = self._taps
+        cap_c = t["c_step"].shape[0]
+        cap_a = t["a_crack"].shape[0]
+        cap_t = t["t_crack"].shape[0]
+        nc, na, nt = (int(self._iv[k]) for k in (L.IV_NCRACK, L.IV_NACT, L.IV_NTAP))
+        new_c = cap_c
+        while new_c - nc < new_c // 2 or new_c < need:
+            new_c *= 2
+        new_a = cap_a
+        while new_a - na < new_a // 2 or new_a < need:
+            new_a *= 2
+        new_t = max(cap_t, 4 * new_a)
+        while new_t - nt < new_a:
+            new_t *= 2
+        for k in t:
+            cap = new_c if k.startswith("c_") else new_a if k.startswith("a_") else new_t
+            if t[k].shape[0] != cap:
+                t[k] = grow_array(t[k], cap)
+
+    def _collect(self, final: bool = False) -> None:
+        """Move completed cracks (window passed) and their tap rows from the kernel buffers."""
+        iv = self._iv
+        t = self._taps
+        nc, nt = int(iv[L.IV_NCRACK]), int(iv[L.IV_NTAP])
+        if nc == 0:
+            return
+        wmax = int(iv[L.IV_WMAX]) if iv[L.IV_TAPS_ON] else -1
+        cstep = t["c_step"][:nc]
+        done = nc if final else int(np.searchsorted(cstep + wmax, self.step, side="right"))
+        if done == 0:
+            return
+        gid0 = int(iv[L.IV_CRACKS_TOTAL]) - nc  # global id of buffer row 0
+        tc = t["t_crack"][:nt]
+        sel = tc < gid0 + done
+        idx = np.flatnonzero(sel)
+        order = idx[
+            np.lexsort((t["t_offset"][idx], t["t_other"][idx], t["t_source"][idx], tc[idx]))
+        ]
+        taps = {
+            "crack": t["t_crack"][order].astype(np.int64),
+            "source": t["t_source"][order].astype(np.int64),
+            "other": t["t_other"][order].astype(np.int64),
+            "offset": t["t_offset"][order].astype(np.int32),
+            "fx": t["t_fx"][order].copy(),
+            "fy": t["t_fy"][order].copy(),
+            "cx": t["t_cx"][order].copy(),
+            "cy": t["t_cy"][order].copy(),
+            "ref_fx": t["t_rfx"][order].copy(),
+            "ref_fy": t["t_rfy"][order].copy(),
+        }
+        counts = np.bincount(taps["crack"] - gid0, minlength=done)[:done].astype(np.int64)
+        starts = self._tap_rows_out + np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+        self._tap_rows_out += int(counts.sum())
+        s = self.state
+        bond = t["c_bond"][:done].copy()
+        di, dj = t["c_i"][:done].copy(), t["c_j"][:done].copy()
+        vs = self._shear_wave_speeds()
+        cracks = {
+            "step": t["c_step"][:done].copy(),
+            "time": t["c_step"][:done] * self.dt,
+            "x": t["c_x"][:done].copy(),
+            "y": t["c_y"][:done].copy(),
+            "bond": bond,
+            "disc_i": di,
+            "disc_j": dj,
+            "mode": t["c_mode"][:done].astype(np.int8),
+            "bond_class": s.bond_class[bond].astype(np.int8),
+            "fn": t["c_fn"][:done].copy(),
+            "fs": t["c_fs"][:done].copy(),
+            "moment": t["c_m"][:done].copy(),
+            "radius_i": self._equiv_radius(di),
+            "radius_j": self._equiv_radius(dj),
+            "shear_wave_speed": np.minimum(vs[di], vs[dj]),
+            "tap_start": starts,
+            "tap_count": counts,
+        }
+        self._pending_cracks.append(cracks)
+        self._pending_taps.append(taps)
+        # compact the kernel buffers
+        keep = np.flatnonzero(~sel)
+        for k in [k for k in t if k.startswith("t_")]:
+            t[k][: keep.shape[0]] = t[k][keep]
+        for k in [k for k in t if k.startswith("c_")]:
+            t[k][: nc - done] = t[k][done:nc].copy()
+        iv[L.IV_NTAP] = keep.shape[0]
+        iv[L.IV_NCRACK] = nc - done
+
+    def _shear_wave_speeds(self) -> F64:
+        s = self.state
+        out = np.empty(s.n_discs)
+        for mat, cls in ((Material.SAND, 0), (Material.CALCITE, 2)):
+            row = self.table[cls]
+            sel = s.material == mat
+            if np.any(sel):
+                nu = poisson_from_kratio(row.kratio)
+                out[sel] = [shear_wave_speed(row.emod, nu, float(r)) for r in s.density[sel]]
+        return out
+
+    def _equiv_radius(self, d: I64) -> F64:
+        s = self.state
+        r = s.radius[d].copy()
+        c = s.clump[d]
+        m = c >= 0
+        if np.any(m):
+            r[m] = np.sqrt(s.clump_mass[c[m]] / (s.density[d[m]] * math.pi))
+        return r
+
+    def _take(self, which: str, final: bool) -> dict[str, np.ndarray]:
+        self._collect(final=final)
+        pend = self._pending_cracks if which == "cracks" else self._pending_taps
+        cols = CRACK_COLUMNS if which == "cracks" else TAP_COLUMNS
+        dts = _CRACK_DTYPES if which == "cracks" else _TAP_DTYPES
+        if not pend:
+            return {c: np.zeros(0, dtype=dts.get(c, np.float64)) for c in cols}
+        out = {c: np.concatenate([p[c] for p in pend]).astype(dts.get(c, np.float64)) for c in cols}
+        pend.clear()
+        return out
+
+    def drain_cracks(self, *, final: bool = False) -> dict[str, np.ndarray]:
+        """Cracks whose tap window (W_max steps) has passed, columns :data:`CRACK_COLUMNS`.
+
+        Each crack is handed out once, in break order; ``tap_start``/``tap_count`` index the rows
+        of :meth:`drain_taps` counted over the whole run. ``final=True`` also hands out the
+        cracks whose window is still open (their tap rows stop at the current step).
+        """
+        return self._take("cracks", final)
+
+    def drain_taps(self, *, final: bool = False) -> dict[str, np.ndarray]:
+        """AE tap rows of the drained cracks (contiguous per crack), :data:`TAP_COLUMNS`."""
+        return self._take("taps", final)

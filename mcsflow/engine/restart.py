@@ -1,0 +1,78 @@
+"""State save and restore of a running model: everything needed to continue bit for bit.
+
+:class:`Restart` is a mixin of :class:`~mcsflow.engine.Simulation`; ``get_state`` returns flat
+named arrays (written by :mod:`mcsflow.io.checkpoint`), ``from_state`` rebuilds a simulation from
+them.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from mcsflow.engine.events import EventOutput
+from mcsflow.engine.kernels import layout as L
+from mcsflow.engine.state import DemState
+from mcsflow.errors import RunError
+from mcsflow.materials import MaterialTable
+
+
+class Restart(EventOutput):
+    """Checkpoint and restore (mixin of :class:`~mcsflow.engine.Simulation`)."""
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        """Everything needed to continue bit for bit (copies); see :meth:`from_state`."""
+        self._sync_bonds()
+        self._collect()
+        if self._pending_cracks:
+            raise RunError(
+                "get_state: drain_cracks()/drain_taps() first (undrained rows would be lost)"
+            )
+        out = {f"state.{k}": v for k, v in self.state.to_dict().items()}
+        for pre, dct in (
+            ("disc", self._disc_f), ("pairs", self._pairs), ("wc", self._wc),
+            ("wall", self._wall_ref), ("bh", self._bond_hist), ("bo", self._bond_out),
+            ("taps", self._taps),
+        ):  # fmt: skip
+            for k, v in dct.items():
+                out[f"{pre}.{k}"] = v.copy()
+        out["engine.iv"] = self._iv.copy()
+        out["engine.fp"] = self._fp.copy()
+        out["engine.out"] = np.array([self._tap_rows_out], dtype=np.int64)
+        return out
+
+    def _restore(self, d: dict[str, np.ndarray]) -> None:
+        state_keys = {k[6:]: v for k, v in d.items() if k.startswith("state.")}
+        new = DemState.from_dict(state_keys)
+        for k, v in vars(new).items():
+            setattr(self.state, k, v)
+        groups: dict[str, dict[str, np.ndarray]] = {
+            "disc": {}, "pairs": {}, "wc": {}, "wall": {}, "bh": {}, "bo": {}, "taps": {},
+        }  # fmt: skip
+        for k, v in d.items():
+            pre, _, name = k.partition(".")
+            if pre in groups:
+                groups[pre][name] = np.array(v, copy=True)
+        self._disc_f, self._pairs, self._wc = groups["disc"], groups["pairs"], groups["wc"]
+        self._wall_ref, self._bond_hist, self._bond_out = groups["wall"], groups["bh"], groups["bo"]
+        self._taps = groups["taps"]
+        self._iv = np.array(d["engine.iv"], dtype=np.int64)
+        self._fp = np.array(d["engine.fp"], dtype=np.float64)
+        self._tap_rows_out = int(d["engine.out"][0])
+        self._bond_adj()
+
+    @classmethod
+    def from_state(cls, d: dict[str, np.ndarray], table: MaterialTable, *, threads: int = 0) -> Any:
+        """Rebuild a simulation from :meth:`get_state` output; continues bit for bit."""
+        fp = d["engine.fp"]
+        iv = d["engine.iv"]
+        return cls(
+            DemState(),
+            table,
+            damping=float(fp[L.FP_ALPHA]),
+            threads=threads,
+            window_max=int(iv[L.IV_WMAX]),
+            skin=float(fp[L.FP_SKIN]),
+            _restore=d,
+        )
