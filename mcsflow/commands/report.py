@@ -34,7 +34,7 @@ def register(app: typer.Typer) -> None:
             False, "--no-store", help="do not write the analysis group into the run store"
         ),
     ) -> None:
-        """Analyse a finished run store: PNG figures, summary.json, `analysis` group."""
+        """Analyse a finished run store: PNG figures, summary.json, report.md, `analysis` group."""
         from mcsflow.analysis import analyse_store, write_analysis
         from mcsflow.errors import ConfigError
         from mcsflow.plotting.report import write_report
@@ -51,7 +51,7 @@ def register(app: typer.Typer) -> None:
         for note in res.notes:
             if note.startswith(("no events", "events group")):
                 typer.echo(f"note: {note}", err=True)
-        summary = write_report(res, out_dir)
+        summary = write_report(res, out_dir, run_info=_run_info(store, res.history))
         if not no_store:
             write_analysis(res)
             summary["analysis_group"] = True
@@ -69,6 +69,36 @@ def register(app: typer.Typer) -> None:
             print_json(summary)
         else:
             typer.echo(_paragraph(summary))
+
+
+def _run_info(store: Path, history) -> dict[str, str]:  # type: ignore[no-untyped-def]
+    """Rows heading ``report.md``: what was run, from the store's root attrs and history."""
+    import json
+
+    from mcsflow.io import open_run
+
+    attrs = open_run(store).attrs
+    info = {"run store": f"`{store}`"}
+    try:
+        cfg = json.loads(str(attrs.get("config", "{}")))
+    except ValueError:
+        cfg = {}
+    study = cfg.get("study", {})
+    geometry = cfg.get("geometry", {})
+    if study.get("name"):
+        info["study"] = str(study["name"])
+    if "scale" in geometry:
+        w, h = geometry.get("width", 0.0), geometry.get("height", 0.0)
+        sc = float(geometry["scale"])
+        info["scale"] = f"{sc:g} ({w * sc * 1e3:g} mm × {h * sc * 1e3:g} mm)"
+    info["seed"] = str(attrs.get("seed", "?"))
+    if history.sizes.get("sample", 0):
+        info["steps"] = str(int(history["step"].values[-1]))
+    info["written by"] = (
+        f"mcsflow {attrs.get('mcsflow_version', '?')} (git {attrs.get('git_revision', '?')}), "
+        f"run created {attrs.get('created_utc', '?')}"
+    )
+    return info
 
 
 def _snapshot_names(store: Path) -> list[str]:
@@ -107,5 +137,6 @@ def _paragraph(s: dict) -> str:  # type: ignore[type-arg]
             f"Gaussian mu {_fmt(m['mu'], 1, '')} sigma {_fmt(m['sigma'], 1, '')} "
             f"R2 {_fmt(m['r2'], 1, '')}, most likely [{m['mode_low']}, {m['mode_high']})"
         )
-    lines.append(f"report: {s['report_dir']} ({len(s['figures'])} figures, summary.json)")
+    n_figures = len(s["figures"])
+    lines.append(f"report: {s['report_dir']} ({n_figures} figures, summary.json, report.md)")
     return "\n".join(lines)

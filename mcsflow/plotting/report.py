@@ -3,12 +3,15 @@
 Files in the report folder: ``stress_strain.png`` (Fig 5), ``crack_growth.png`` (eq 22),
 ``force_chains_<P>.png`` per monitoring point with a snapshot (Fig 6), and with AE events
 ``mw_histogram.png`` (Fig 8), ``gutenberg_richter.png`` and ``mw_cloud_<P>.png`` per point
-with events (Fig 7); ``summary.json`` holds every number (see ``docs/analysis.md``).
+with events (Fig 7); ``summary.json`` holds every number (see ``docs/analysis.md``);
+``report.md`` shows every figure beside its numbers and the paper's
+(:mod:`mcsflow.plotting.report_markdown`).
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +23,7 @@ from mcsflow.plotting.cloud_maps import plot_cloud_map
 from mcsflow.plotting.crack_growth import plot_crack_growth
 from mcsflow.plotting.force_chains import plot_force_chains
 from mcsflow.plotting.magnitude import plot_gutenberg_richter, plot_mw_histogram
+from mcsflow.plotting.report_markdown import report_markdown
 from mcsflow.plotting.stress_strain import plot_stress_strain
 
 
@@ -60,8 +64,13 @@ def render_figures(res: RunAnalysis, out_dir: str | Path) -> list[Path]:
     return files
 
 
-def write_report(res: RunAnalysis, out_dir: str | Path) -> dict[str, Any]:
-    """Figures plus ``summary.json`` in ``out_dir``; returns the summary (with file names)."""
+def write_report(
+    res: RunAnalysis, out_dir: str | Path, *, run_info: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
+    """Figures, ``summary.json`` and ``report.md`` in ``out_dir``; returns the summary.
+
+    ``run_info`` ({label: value}, e.g. study name, scale, seed) heads ``report.md``.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     files = render_figures(res, out)
@@ -69,4 +78,7 @@ def write_report(res: RunAnalysis, out_dir: str | Path) -> dict[str, Any]:
     summary["report_dir"] = str(out)
     summary["figures"] = [f.name for f in files]
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", "utf-8")
+    title = f"Report: {res.path.name}"
+    text = report_markdown(summary, figure_dir=".", title=title, run_info=run_info)
+    (out / "report.md").write_text(text, "utf-8")
     return summary
