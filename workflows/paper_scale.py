@@ -639,9 +639,8 @@ class Pipeline:
                 "per cent (docs/run.md), and there are fewer events for the Mw statistics."
             )
         if drivers:
-            out.append(
-                "- What drives the differences, as far as known: " + "; ".join(drivers) + "."
-            )
+            known = "; ".join(d.rstrip(".") for d in drivers)
+            out.append(f"- What drives the differences, as far as known: {known}.")
         return out
 
 

@@ -216,6 +216,7 @@ def test_results_files(pipeline: dict) -> None:
     md = (res / "typical_conditions.md").read_text()
     assert md.startswith("# The paper's typical conditions at scale 0.06")
     assert "## Pipeline" in md and "## Where it differs from the paper" in md
+    assert ".." not in md.replace("…", "")  # sentences end once
     sigma = summary["table3"]["peak_stress"]
     assert f"{sigma / 1e6:.3g} MPa against the paper's 4.8 MPa" in md
     links = [ln.split("](", 1)[1].rstrip(")") for ln in md.splitlines() if ln.startswith("![")]
