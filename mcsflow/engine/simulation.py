@@ -20,6 +20,7 @@ import numpy as np
 
 from mcsflow.config.engine import EngineConfig
 from mcsflow.engine.bodies import THICKNESS_M, Bodies, pairs_within
+from mcsflow.engine.buffers import ModelBuffers
 from mcsflow.engine.diagnostics import Diagnostics
 from mcsflow.engine.events import CRACK_COLUMNS, TAP_COLUMNS, EventOutput
 from mcsflow.engine.kernels import layout as L
@@ -139,13 +140,9 @@ class Simulation(Restart, Diagnostics, Bodies, EventOutput):
         )
 
     # ------------------------------------------------------------------ time
-    @property  # type: ignore[override]
-    def dt(self) -> float:
-        """Time step Δt [s]."""
-        return float(self._fp[L.FP_DT])
-
-    @dt.setter
+    @ModelBuffers.dt.setter
     def dt(self, value: float) -> None:
+        """Set Δt [s] (positive, finite, at most the critical step)."""
         crit = self.critical_timestep()
         if not (value > 0.0 and math.isfinite(value)):
             raise RunError(f"engine.timestep: must be positive and finite, got {value}")

@@ -233,46 +233,29 @@ def load_specimen(path: str | Path) -> Specimen:
 
 
 # ---------------------------------------------------------------------- genesis
+def _same_named(cls: Any, section: Any) -> dict[str, Any]:
+    """The fields of dataclass ``cls`` that the config ``section`` has under the same name."""
+    keys = type(section).model_fields
+    return {k: getattr(section, k) for k in cls.__dataclass_fields__ if k in keys}
+
+
 def packing_params(study: Study) -> packing.PackingParams:
-    """The study's ``[packing]`` section as :class:`PackingParams`."""
-    c = study.packing
-    return packing.PackingParams(
-        isotropic_stress=c.isotropic_stress,
-        stress_tolerance=c.stress_tolerance,
-        min_contacts=c.min_contacts,
-        max_steps=c.max_steps,
-        ke_ratio=c.ke_ratio,
-        unbalanced_ratio=c.unbalanced_ratio,
-        damping=c.damping,
-        growth_steps=c.growth_steps,
-        settle_steps=c.settle_steps,
-        servo_gain=c.servo_gain,
-        servo_strain_per_step=c.servo_strain_per_step,
-        floater_max_growth=c.floater_max_growth,
-        floater_rounds=c.floater_rounds,
-        check_every=c.check_every,
-        radius_servo=c.radius_servo,
-        radius_servo_tolerance=c.radius_servo_tolerance,
-        radius_servo_cell=c.radius_servo_cell,
-    )
+    """The study's ``[packing]`` section as :class:`PackingParams` (keys of the same names)."""
+    return packing.PackingParams(**_same_named(packing.PackingParams, study.packing))
 
 
 def settle_params(study: Study) -> settle.SettleParams:
-    """The study's ``[packing]`` section as :class:`~mcsflow.specimen.settle.SettleParams`."""
+    """The study's ``[packing]`` section as :class:`~mcsflow.specimen.settle.SettleParams`: keys
+    of the same names except ``max_steps`` (from ``relax_max_steps``), ``isotropic_stress`` →
+    ``stress``, the safety factor and threads of ``[engine]``."""
     c = study.packing
-    return settle.SettleParams(
-        friction=c.friction,
-        damping=c.damping,
-        ke_ratio=c.ke_ratio,
-        unbalanced_ratio=c.unbalanced_ratio,
-        max_steps=c.relax_max_steps,
-        check_every=c.check_every,
-        safety=study.engine.safety_factor,
-        threads=study.engine.threads,
-        fix_spin=c.fix_spin,
-        stress=c.isotropic_stress,
-        stress_tolerance=c.stress_tolerance,
-    )
+    renamed = {
+        "max_steps": c.relax_max_steps,  # [packing] max_steps is the budget of stages 1-3
+        "stress": c.isotropic_stress,
+        "safety": study.engine.safety_factor,
+        "threads": study.engine.threads,
+    }
+    return settle.SettleParams(**{**_same_named(settle.SettleParams, c), **renamed})
 
 
 def build_specimen(
