@@ -2,7 +2,7 @@
 
 Defaults: window = "shear_wave" (t_d = 2 R_max / (0.5 V_s) per crack), cluster = "contact",
 cluster_radii = 3, window_steps = 30 (the fixed window of one published PFC 5 code),
-window_time = 1e-5 s, cracks_per_task = 1000.  See ``docs/ae.md``.
+window_time = 1e-5 s, cracks_per_task = 1000, window_max_factor = 3.  See ``docs/ae.md``.
 """
 
 from __future__ import annotations
@@ -37,4 +37,11 @@ class AEConfig(Section):
     )
     cracks_per_task: int = Field(
         1000, ge=1, description="cracks per parallel task (does not change the result) [1]"
+    )
+    window_max_factor: float = Field(
+        3.0,
+        ge=1.0,
+        description="W_max, the steps of AE taps after each crack, as a multiple of the longest "
+        "crack window of this rule on the specimen (used when output.ae_window_max = 0): room "
+        "for clustered events and for windows extended to hold their peak [1]",
     )

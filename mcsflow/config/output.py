@@ -24,8 +24,9 @@ class OutputConfig(Section):
         "(0: after every sample)",
     )
     ae_window_max: int = Field(
-        200,
-        ge=1,
+        0,
+        ge=0,
         description="W_max: steps after each crack for which the contact forces of its source "
-        "discs are recorded; upper bound of any AE window [1]",
+        "bodies are recorded; upper bound of any AE window; 0: ae.window_max_factor times the "
+        "longest crack window of the [ae] rule [1]",
     )

@@ -8,7 +8,7 @@ from __future__ import annotations
 from typing import Final
 
 #: Version of the store layout; bump the major part on an incompatible change.
-SCHEMA_VERSION: Final = "1.0"
+SCHEMA_VERSION: Final = "2.0"  # 2.0: body ids, body-wide AE taps, bond energy
 
 #: Appendable groups and their row dimension.
 APPENDABLE: Final[dict[str, str]] = {"history": "sample", "cracks": "crack", "ae_taps": "tap"}

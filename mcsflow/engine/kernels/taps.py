@@ -1,15 +1,23 @@
 """Crack events and AE taps (pfc-lpbm-and-ae.md §2, docs/store-layout.md `cracks`/`ae_taps`).
 
-When bonds break in a step the crack pass (serial, breaks are rare) writes one crack row per
-broken bond and opens one *active tap entry* per contact of each of the two source discs present
-just before the break (intact bonds, touching pairs, touching walls), with the force on the source
-disc at that moment as reference. Then, every step from the break step (offset 0) to W_max, each
-active entry writes one tap row: the current total force (linear + bond) on the source disc and
-the contact point. Entries expire after offset W_max.
+A crack's sources are the two *bodies* its bond joined: a free disc, or the whole crystal clump
+a seed belongs to (body id: the disc index for a free disc, n_disc + clump index for a clump,
+see :func:`body_of`).  When bonds break in a step the crack pass (serial, breaks are rare) writes
+one crack row per broken bond and opens one *active tap entry* per contact of every member disc
+of both source bodies present just before the break (intact bonds, touching pairs, touching
+walls), with the force on the source disc at that moment as reference.  Every later step, before
+the force pass, :func:`discover_taps` adds an entry (reference 0) for each contact a source body
+of a still-open crack has made since (a closing gap, a new wall contact).  Every step from the
+break step (offset 0) to W_max each active entry writes one tap row: the current total force
+(linear + bond) on the source disc and the contact point.  Entries expire after offset W_max.
+
+Active entries are kept sorted by (crack, source, other), so the existence test of the discovery
+pass is a binary search; the expiry compaction keeps the order.
 """
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from mcsflow.engine.kernels.contact_wall import closest_on_segment
@@ -140,8 +148,36 @@ def relink_taps(P, WC, B, T, iv):
 
 
 @njit(cache=True, inline="always")
+def body_of(d, clump, n):
+    """Body id of disc d: d for a free disc, n + clump index for a clump member (n discs)."""
+    c = clump[d]
+    return d if c < 0 else n + c
+
+
+@njit(cache=True, inline="always")
+def _wall_touch(s, w, D, W):
+    """Disc s touches wall w (active, centre closer than its radius): the wall-contact test."""
+    if W.active[w] == 0:
+        return False
+    qx, qy = closest_on_segment(D.x[s], D.y[s], W.x0[w], W.y0[w], W.x1[w], W.y1[w])
+    dx = qx - D.x[s]
+    dy = qy - D.y[s]
+    d2 = dx * dx + dy * dy
+    return d2 < D.r[s] * D.r[s] and d2 != 0.0
+
+
+@njit(cache=True, inline="always")
+def _same_body(s, o, clump):
+    return o >= 0 and clump[s] >= 0 and clump[o] == clump[s]
+
+
+@njit(cache=True)
 def _contacts_of(s, D, W, P, WC, B, out, start, write):
-    """Enumerate the present contacts of disc s (others: disc ids, or -1 - wall)."""
+    """Enumerate the present contacts of disc s (others: disc ids, or -1 - wall).
+
+    Intact bonds, touching disc pairs (one contact per pair: a bonded pair once) and touching
+    walls; discs of s's own clump are not contacts.
+    """
     cnt = 0
     for a in range(B.adj_ptr[s], B.adj_ptr[s + 1]):
         b = B.adj[a]
@@ -149,6 +185,8 @@ def _contacts_of(s, D, W, P, WC, B, out, start, write):
             b = -1 - b
         if B.state[b] == 3:
             o = B.j[b] if B.i[b] == s else B.i[b]
+            if _same_body(s, o, D.clump):
+                continue
             if write:
                 out[start + cnt] = o
             cnt += 1
@@ -165,7 +203,7 @@ def _contacts_of(s, D, W, P, WC, B, out, start, write):
             dx = D.x[o] - D.x[s]
             dy = D.y[o] - D.y[s]
             rs = D.r[o] + D.r[s]
-            if dx * dx + dy * dy >= rs * rs:
+            if dx * dx + dy * dy >= rs * rs or _same_body(s, o, D.clump):
                 continue
             dup = False
             for a2 in range(B.adj_ptr[s], B.adj_ptr[s + 1]):
@@ -180,21 +218,171 @@ def _contacts_of(s, D, W, P, WC, B, out, start, write):
                 out[start + cnt] = o
             cnt += 1
     for k in range(WC.ptr[s], WC.ptr[s + 1]):
-        if WC.fx[k] != 0.0 or WC.fy[k] != 0.0:
+        if _wall_touch(s, WC.w[k], D, W):
             if write:
                 out[start + cnt] = -1 - WC.w[k]
             cnt += 1
     return cnt
 
 
+@njit(cache=True, inline="always")
+def _key_less(c1, s1, o1, c2, s2, o2):
+    if c1 != c2:
+        return c1 < c2
+    if s1 != s2:
+        return s1 < s2
+    return o1 < o2
+
+
+@njit(cache=True, inline="always")
+def _swap_entries(T, a, b):
+    T.a_crack[a], T.a_crack[b] = T.a_crack[b], T.a_crack[a]
+    T.a_source[a], T.a_source[b] = T.a_source[b], T.a_source[a]
+    T.a_other[a], T.a_other[b] = T.a_other[b], T.a_other[a]
+    T.a_step0[a], T.a_step0[b] = T.a_step0[b], T.a_step0[a]
+    T.a_pair[a], T.a_pair[b] = T.a_pair[b], T.a_pair[a]
+    T.a_bond[a], T.a_bond[b] = T.a_bond[b], T.a_bond[a]
+    T.a_rfx[a], T.a_rfx[b] = T.a_rfx[b], T.a_rfx[a]
+    T.a_rfy[a], T.a_rfy[b] = T.a_rfy[b], T.a_rfy[a]
+
+
 @njit(cache=True)
-def process_cracks(D, W, P, WC, B, T, iv, nb, nchunk, chunk_breaks, step, p):
+def _sort_tail(T, lo, hi):
+    """Insertion sort of entries [lo, hi) by key, given [0, lo) sorted (few new entries)."""
+    for e in range(lo, hi):
+        k = e
+        while k > 0 and _key_less(
+            T.a_crack[k], T.a_source[k], T.a_other[k],
+            T.a_crack[k - 1], T.a_source[k - 1], T.a_other[k - 1],
+        ):  # fmt: skip
+            _swap_entries(T, k, k - 1)
+            k -= 1
+
+
+@njit(cache=True, inline="always")
+def _has_entry(T, nact, gid, s, o):
+    """Binary search of the sorted active entries [0, nact) for (gid, s, o)."""
+    lo = 0
+    hi = nact
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if _key_less(T.a_crack[mid], T.a_source[mid], T.a_other[mid], gid, s, o):
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo < nact and T.a_crack[lo] == gid and T.a_source[lo] == s and T.a_other[lo] == o
+
+
+@njit(cache=True)
+def discover_taps(D, C, W, P, WC, B, T, iv, step):
+    """Open entries for contacts the source bodies of open cracks made since their break.
+
+    Runs before the force pass of ``step`` (positions of this step, bonds as of the last step;
+    bonds never form, so a bonded contact is never new).  For every crack still tapping at
+    ``step`` (1 <= step - break step <= W_max), every contact of every member disc of both
+    source bodies that has no entry gets one: reference force 0 (the contact did not exist at
+    the break), offset counted from the break.  Returns 0, or the entry capacity needed (> 0)
+    when the buffer is too small; nothing is modified then, so the step can be redone exactly.
+    """
+    nc = iv[3]
+    if nc == 0:
+        return 0
+    n = D.x.shape[0]
+    wmax = iv[15]
+    gid0 = iv[6] - nc
+    nact = iv[5]
+    cap_a = T.a_crack.shape[0]
+    nnew = 0
+    r = nc - 1
+    while r >= 0 and step - T.c_step[r] <= wmax:
+        if step - T.c_step[r] >= 1:
+            gid = gid0 + r
+            for side in range(2):
+                d = T.c_i[r] if side == 0 else T.c_j[r]
+                if side == 1 and body_of(d, D.clump, n) == body_of(T.c_i[r], D.clump, n):
+                    continue
+                c = D.clump[d]
+                a0 = C.ptr[c] if c >= 0 else 0
+                a1 = C.ptr[c + 1] if c >= 0 else 1
+                for a in range(a0, a1):
+                    s = C.mem[a] if c >= 0 else d
+                    # the others go to the free tail of a_other, then are checked one by one
+                    cnt = _contacts_of(s, D, W, P, WC, B, T.a_other, 0, False)
+                    if nact + nnew + cnt > cap_a:
+                        iv[13] = nact + nnew + cnt
+                        return iv[13]
+                    base = nact + nnew
+                    _contacts_of(s, D, W, P, WC, B, T.a_other, base, True)
+                    k = 0
+                    for e in range(base, base + cnt):
+                        o = T.a_other[e]
+                        if _has_entry(T, nact, gid, s, o):
+                            continue
+                        q = base + k
+                        T.a_other[q] = o
+                        T.a_crack[q] = gid
+                        T.a_source[q] = s
+                        T.a_step0[q] = T.c_step[r]
+                        T.a_rfx[q] = 0.0
+                        T.a_rfy[q] = 0.0
+                        kp, bl = find_links(s, o, P, WC, B)
+                        T.a_pair[q] = kp
+                        T.a_bond[q] = bl
+                        k += 1
+                    nnew += k
+        r -= 1
+    if nnew > 0:
+        _sort_tail(T, nact, nact + nnew)
+        iv[5] = nact + nnew
+    return 0
+
+
+@njit(cache=True)
+def _body_count(d, D, C, W, P, WC, B, T):
+    """Number of present contacts of every member disc of disc d's body."""
+    c = D.clump[d]
+    if c < 0:
+        return _contacts_of(d, D, W, P, WC, B, T.a_other, 0, False)
+    cnt = 0
+    for a in range(C.ptr[c], C.ptr[c + 1]):
+        cnt += _contacts_of(C.mem[a], D, W, P, WC, B, T.a_other, 0, False)
+    return cnt
+
+
+@njit(cache=True)
+def _open_body(d, gid, step, D, C, W, P, WC, B, T, iv):
+    """Open the tap entries of every contact of every member disc of disc d's body."""
+    c = D.clump[d]
+    a0 = C.ptr[c] if c >= 0 else 0
+    a1 = C.ptr[c + 1] if c >= 0 else 1
+    for a in range(a0, a1):
+        s = C.mem[a] if c >= 0 else d
+        e0 = iv[5]
+        cnt = _contacts_of(s, D, W, P, WC, B, T.a_other, e0, True)
+        for e in range(e0, e0 + cnt):
+            fx, fy = ref_force(s, T.a_other[e], P, WC, B)
+            kp, bl = find_links(s, T.a_other[e], P, WC, B)
+            T.a_pair[e] = kp
+            T.a_bond[e] = bl
+            T.a_crack[e] = gid
+            T.a_source[e] = s
+            T.a_step0[e] = step
+            T.a_rfx[e] = fx
+            T.a_rfy[e] = fy
+        iv[5] = e0 + cnt
+
+
+@njit(cache=True)
+def process_cracks(D, C, W, P, WC, B, T, iv, nb, nchunk, chunk_breaks, step, p):
     """Record the cracks of this step and open their tap entries; remove the broken bonds.
 
-    Returns 0, or the tap-entry capacity needed (> 0) when the crack or entry buffers are too
-    small (nothing modified then: the step's force part can be redone exactly).
+    Entries: every contact of every member disc of both source bodies (a crystal: all its
+    seeds), sorted by (crack, source, other).  Returns 0, or the tap-entry capacity needed
+    (> 0) when the crack or entry buffers are too small (nothing modified then: the step's
+    force part can be redone exactly).
     """
     taps_on = iv[14] == 1
+    n = D.x.shape[0]
     q = 1 - p
     ncr = 0
     need = 0
@@ -205,8 +393,9 @@ def process_cracks(D, W, P, WC, B, T, iv, nb, nchunk, chunk_breaks, step, p):
             if B.brk[b] != 0:
                 ncr += 1
                 if taps_on:
-                    need += _contacts_of(B.i[b], D, W, P, WC, B, T.a_other, 0, False)
-                    need += _contacts_of(B.j[b], D, W, P, WC, B, T.a_other, 0, False)
+                    need += _body_count(B.i[b], D, C, W, P, WC, B, T)
+                    if body_of(B.j[b], D.clump, n) != body_of(B.i[b], D.clump, n):
+                        need += _body_count(B.j[b], D, C, W, P, WC, B, T)
     cap_c = T.c_step.shape[0]
     cap_a = T.a_crack.shape[0]
     if iv[3] + ncr > cap_c or iv[5] + need > cap_a:
@@ -236,20 +425,11 @@ def process_cracks(D, W, P, WC, B, T, iv, nb, nchunk, chunk_breaks, step, p):
             iv[3] = r + 1
             iv[6] = gid + 1
             if taps_on:
-                for s in (i, j):
-                    e0 = iv[5]
-                    cnt = _contacts_of(s, D, W, P, WC, B, T.a_other, e0, True)
-                    for e in range(e0, e0 + cnt):
-                        fx, fy = ref_force(s, T.a_other[e], P, WC, B)
-                        kp, bl = find_links(s, T.a_other[e], P, WC, B)
-                        T.a_pair[e] = kp
-                        T.a_bond[e] = bl
-                        T.a_crack[e] = gid
-                        T.a_source[e] = s
-                        T.a_step0[e] = step
-                        T.a_rfx[e] = fx
-                        T.a_rfy[e] = fy
-                    iv[5] = e0 + cnt
+                e0 = iv[5]
+                _open_body(i, gid, step, D, C, W, P, WC, B, T, iv)
+                if body_of(j, D.clump, n) != body_of(i, D.clump, n):
+                    _open_body(j, gid, step, D, C, W, P, WC, B, T, iv)
+                _sort_tail(T, e0, iv[5])
     # remove the broken bonds (force, moment and stiffness at once)
     for c in range(nchunk):
         if chunk_breaks[c] == 0:
@@ -266,6 +446,18 @@ def process_cracks(D, W, P, WC, B, T, iv, nb, nchunk, chunk_breaks, step, p):
                 B.ti[b] = 0.0
                 B.tj[b] = 0.0
     return 0
+
+
+def bond_strain_energy(fn, fs, m, kn, ks, rbar, thickness=1.0):
+    """Strain energy [J] of a linear parallel bond: ½ (F̄n²/(k̄n Ā) + F̄s²/(k̄s Ā) + M̄²/(k̄n Ī)).
+
+    ``fn, fs`` [N], ``m`` [N m] the bond force and moment, ``kn, ks`` [Pa/m] its stiffnesses,
+    ``rbar`` [m] its radius; Ā = 2 R̄ t, Ī = (2/3) R̄³ t (pfc-lpbm-and-ae.md §1; the increments
+    of ``contact_pbond``).  numpy arrays or scalars.
+    """
+    area = 2.0 * rbar * thickness
+    inert = (2.0 / 3.0) * rbar**3 * thickness
+    return 0.5 * (fn**2 / (kn * area) + fs**2 / (ks * area) + m**2 / (kn * inert))
 
 
 @njit(cache=True, parallel=True)
@@ -346,3 +538,12 @@ def write_taps(D, W, P, WC, B, T, iv, step):
                 T.a_rfy[k] = T.a_rfy[e]
             k += 1
     iv[5] = k
+
+
+def body_ids(d, clump):
+    """Body ids of discs ``d`` (numpy): the disc index for a free disc, n + clump index for a
+    clump member (n = ``clump.shape[0]`` discs); negative ``d`` (walls, -1 - wall) kept."""
+    n = clump.shape[0]
+    dd = np.asarray(d)
+    c = np.where(dd >= 0, clump[np.maximum(dd, 0)], -1)
+    return np.where(c >= 0, n + c, dd).astype(np.int64)
