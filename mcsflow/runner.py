@@ -17,6 +17,7 @@ This module composes every layer, so only the CLI and workflows import it.
 from __future__ import annotations
 
 import contextlib
+import math
 import shutil
 import signal
 import time
@@ -32,7 +33,7 @@ from mcsflow.config.study import Study
 from mcsflow.engine import Simulation
 from mcsflow.errors import InputFileError, RunError
 from mcsflow.io import RunStore
-from mcsflow.loading.checks import check_ae_window, set_timestep
+from mcsflow.loading.checks import check_ae_window, required_window_steps, set_timestep
 from mcsflow.loading.rules import MonitoringPoints, StopRule
 from mcsflow.loading.uniaxial import Probe, UniaxialTest
 from mcsflow.materials import table_from_config
@@ -322,7 +323,12 @@ def prepare(
         sim = build_simulation(spec, study)
         set_timestep(study.engine, sim)
     table = table_from_config(study.materials, study.base_dir)
-    need = check_ae_window(study.output.ae_window_max, study.ae, sim, table)
+    wmax = study.output.ae_window_max
+    if wmax == 0:  # sized from the [ae] rules (docs/ae.md "W_max")
+        wmax = math.ceil(study.ae.window_max_factor * required_window_steps(study.ae, sim, table))
+        wmax = max(wmax, 1)
+    need = check_ae_window(wmax, study.ae, sim, table)
+    sim.set_window_max(wmax)
     return Prepared(spec, sim, need)
 
 

@@ -15,6 +15,8 @@ import numpy.typing as npt
 
 from mcsflow.engine.buffers import ModelBuffers, grow_array
 from mcsflow.engine.kernels import layout as L
+from mcsflow.engine.kernels.taps import body_ids, bond_strain_energy
+from mcsflow.errors import RunError
 from mcsflow.materials import Material, poisson_from_kratio, shear_wave_speed
 
 F64 = npt.NDArray[np.float64]
@@ -22,19 +24,23 @@ I64 = npt.NDArray[np.int64]
 
 CRACK_COLUMNS: tuple[str, ...] = (
     "step", "time", "x", "y", "bond", "disc_i", "disc_j", "mode", "bond_class", "fn", "fs",
-    "moment", "radius_i", "radius_j", "shear_wave_speed", "tap_start", "tap_count",
+    "moment", "radius_i", "radius_j", "shear_wave_speed", "tap_start", "tap_count", "body_i",
+    "body_j", "bond_energy",
 )  # fmt: skip
 """Columns of :meth:`Simulation.drain_cracks` (docs/store-layout.md ``cracks``)."""
 
 TAP_COLUMNS: tuple[str, ...] = (
-    "crack", "source", "other", "offset", "fx", "fy", "cx", "cy", "ref_fx", "ref_fy",
+    "crack", "source", "other", "offset", "fx", "fy", "cx", "cy", "ref_fx", "ref_fy", "body",
+    "other_body",
 )  # fmt: skip
 """Columns of :meth:`Simulation.drain_taps` (docs/store-layout.md ``ae_taps``)."""
 
 _CRACK_DTYPES = {"step": np.int64, "bond": np.int64, "disc_i": np.int64, "disc_j": np.int64,
                  "mode": np.int8, "bond_class": np.int8, "tap_start": np.int64,
-                 "tap_count": np.int64}  # fmt: skip
-_TAP_DTYPES = {"crack": np.int64, "source": np.int64, "other": np.int64, "offset": np.int32}
+                 "tap_count": np.int64, "body_i": np.int64, "body_j": np.int64}  # fmt: skip
+_TAP_DTYPES = {"crack": np.int64, "source": np.int64, "other": np.int64, "offset": np.int32,
+               "body": np.int64, "other_body": np.int64}  # fmt: skip
+THICKNESS_M = 1.0  # 2-D: forces and energies per metre of thickness
 
 _TAP_FIELDS = {
     "c_step": np.int64, "c_bond": np.int64, "c_i": np.int64, "c_j": np.int64,
@@ -84,6 +90,14 @@ class EventOutput(ModelBuffers):
             if t[k].shape[0] != cap:
                 t[k] = grow_array(t[k], cap)
 
+    def set_window_max(self, steps: int) -> None:
+        """Set W_max [steps] before any crack (the run layer sizes it from the AE rules)."""
+        if steps < 0:
+            raise RunError(f"output.ae_window_max: must be >= 0, got {steps}")
+        if self._iv[L.IV_CRACKS_TOTAL] > 0:
+            raise RunError("set_window_max: cracks were already recorded with the old W_max")
+        self._iv[L.IV_WMAX] = int(steps)
+
     def _collect(self, final: bool = False) -> None:
         """Move completed cracks (window passed) and their tap rows from the kernel buffers."""
         iv = self._iv
@@ -115,6 +129,8 @@ class EventOutput(ModelBuffers):
             "ref_fx": t["t_rfx"][order].copy(),
             "ref_fy": t["t_rfy"][order].copy(),
         }
+        taps["body"] = body_ids(taps["source"], self.state.clump)
+        taps["other_body"] = body_ids(taps["other"], self.state.clump)
         counts = np.bincount(taps["crack"] - gid0, minlength=done)[:done].astype(np.int64)
         starts = self._tap_rows_out + np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
         self._tap_rows_out += int(counts.sum())
@@ -140,7 +156,13 @@ class EventOutput(ModelBuffers):
             "shear_wave_speed": np.minimum(vs[di], vs[dj]),
             "tap_start": starts,
             "tap_count": counts,
+            "body_i": body_ids(di, s.clump),
+            "body_j": body_ids(dj, s.clump),
         }
+        cracks["bond_energy"] = bond_strain_energy(
+            cracks["fn"], cracks["fs"], cracks["moment"], s.bond_kn[bond], s.bond_ks[bond],
+            s.bond_rbar[bond], THICKNESS_M,
+        )  # fmt: skip
         self._pending_cracks.append(cracks)
         self._pending_taps.append(taps)
         # compact the kernel buffers

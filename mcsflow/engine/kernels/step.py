@@ -18,7 +18,7 @@ from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.kernels.forces import force_pass, gather
 from mcsflow.engine.kernels.motion import first_bad, move_clumps, move_discs, move_walls
 from mcsflow.engine.kernels.neighbours import needs_rebuild, rebuild, walls_moved
-from mcsflow.engine.kernels.taps import process_cracks, relink_taps, write_taps
+from mcsflow.engine.kernels.taps import discover_taps, process_cracks, relink_taps, write_taps
 
 
 @njit(cache=True)
@@ -131,6 +131,9 @@ def run_block(D, C, W, P, WC, B, T, K, iv, fp, nsteps):
                 break
             relink_taps(P, WC, B, T, iv)
             rebuild_due = False
+        if taps_on and discover_taps(D, C, W, P, WC, B, T, iv, step) > 0:
+            status = L.ST_NEED_TAPS
+            break
         p = iv[L.IV_PARITY]
         force_pass(
             D, W, P, WC, B, K, iv[L.IV_NPAIRS], iv[L.IV_NWC], nb, dt, p, L.NCHUNK, chunk_breaks
@@ -139,7 +142,7 @@ def run_block(D, C, W, P, WC, B, T, K, iv, fp, nsteps):
         for c in range(L.NCHUNK):
             nbrk += chunk_breaks[c]
         if nbrk > 0:
-            need = process_cracks(D, W, P, WC, B, T, iv, nb, L.NCHUNK, chunk_breaks, step, p)
+            need = process_cracks(D, C, W, P, WC, B, T, iv, nb, L.NCHUNK, chunk_breaks, step, p)
             if need > 0:
                 status = L.ST_NEED_TAPS
                 break
