@@ -1,9 +1,13 @@
 """Clustering of cracks into AE events (Hazzard & Young 2002; pfc-lpbm-and-ae.md section 2).
 
-Cracks are visited in time order (step, then row in ``cracks``).  A crack joins a still-open
-event, i.e. one whose window end ≥ the crack's step, when the rule says so; otherwise it opens a
-new event.  A crack's sources are its two *bodies* (a free disc, or the whole crystal clump a
-seed belongs to); rules (``ae.cluster``), each including the previous ones:
+Cracks are visited in time order.  A crack joins a still-open event, i.e. one whose window end
+≥ the crack's step, when the rule says so; otherwise it opens a new event.  The cracks of one
+step are first grouped by the same rule applied between them (shared or touching bodies, or
+crack points within ``cluster_radii`` × the larger R_max), and each group joins or opens an
+event as a whole, so the result does not depend on the row order within a step (a bond
+renumbering); groups, and cracks within a step, are taken in the order of their crack points.
+A crack's sources are its two *bodies* (a free disc, or the whole crystal clump a seed belongs
+to); rules (``ae.cluster``), each including the previous ones:
 
 ``shared_disc``
     the crack shares a source body with the event (breaking a bond of one of the event's source
@@ -74,7 +78,8 @@ def cluster_cracks(
     use_contacts = rule in ("contact", "distance")
     if use_contacts and (neighbour_ptr is None or neighbour_disc is None):
         raise ValueError(f"rule {rule!r} needs the contact lists of the cracks")
-    order = np.lexsort((np.arange(n), np.asarray(step)))
+    order = crack_order(step, x, y)
+    rmax = np.maximum(np.asarray(radius_i, np.float64), np.asarray(radius_j, np.float64))
     event = np.full(n, -1, dtype=np.int64)
     starts: list[int] = []
     ends: list[int] = []
@@ -84,50 +89,102 @@ def cluster_cracks(
     sy: list[float] = []
     cnt: list[int] = []
     open_ev: list[int] = []
-    for c in order.tolist():
-        s = int(step[c])
+
+    def ring_of(c: int) -> set[int]:
+        if not use_contacts:
+            return set()
+        assert neighbour_ptr is not None and neighbour_disc is not None
+        return set(neighbour_disc[neighbour_ptr[c] : neighbour_ptr[c + 1]].tolist())
+
+    def related(a: int, b: int) -> bool:
+        """Symmetric join relation of two cracks of one step."""
+        ba = {int(body_i[a]), int(body_j[a])}
+        bb = {int(body_i[b]), int(body_j[b])}
+        if not ba.isdisjoint(bb):
+            return True
+        if use_contacts and (not ring_of(a).isdisjoint(bb) or not ring_of(b).isdisjoint(ba)):
+            return True
+        if rule == "distance":
+            r = cluster_radii * max(float(rmax[a]), float(rmax[b]))
+            return (float(x[a]) - float(x[b])) ** 2 + (float(y[a]) - float(y[b])) ** 2 <= r * r
+        return False
+
+    def qualifies(c: int, e: int, nb: set[int]) -> bool:
         di, dj = int(body_i[c]), int(body_j[c])
+        if di in discs[e] or dj in discs[e]:
+            return True
+        if use_contacts and (di in ring[e] or dj in ring[e] or not nb.isdisjoint(discs[e])):
+            return True
+        if rule == "distance":
+            cx, cy = sx[e] / cnt[e], sy[e] / cnt[e]
+            r = cluster_radii * float(rmax[c])
+            return (float(x[c]) - cx) ** 2 + (float(y[c]) - cy) ** 2 <= r * r
+        return False
+
+    i = 0
+    order_l = order.tolist()
+    while i < n:
+        s = int(step[order_l[i]])
+        j = i
+        while j < n and int(step[order_l[j]]) == s:
+            j += 1
+        block = order_l[i:j]
         open_ev = [e for e in open_ev if ends[e] >= s]
-        nb: set[int] = set()
-        if use_contacts:
-            assert neighbour_ptr is not None and neighbour_disc is not None
-            nb = set(neighbour_disc[neighbour_ptr[c] : neighbour_ptr[c + 1]].tolist())
-        joined = -1
-        for e in open_ev:
-            shares = di in discs[e] or dj in discs[e]
-            touches = use_contacts and (
-                di in ring[e] or dj in ring[e] or not nb.isdisjoint(discs[e])
-            )
-            if shares or touches:
-                joined = e
-            elif rule == "distance":
-                cx, cy = sx[e] / cnt[e], sy[e] / cnt[e]
-                r = cluster_radii * max(float(radius_i[c]), float(radius_j[c]))
-                if (float(x[c]) - cx) ** 2 + (float(y[c]) - cy) ** 2 <= r * r:
+        # cracks of one step: groups of the (symmetric) join relation, so that the result does
+        # not depend on the order of the rows within the step
+        parent = list(range(len(block)))
+        for a in range(len(block)):
+            for b in range(a + 1, len(block)):
+                if related(block[a], block[b]):
+                    parent[_root(parent, b)] = _root(parent, a)
+        groups: dict[int, list[int]] = {}
+        for k, c in enumerate(block):
+            groups.setdefault(_root(parent, k), []).append(c)
+        for members in groups.values():  # in order of their first member (x, y order)
+            rings = {c: ring_of(c) for c in members}
+            joined = -1
+            for e in open_ev:
+                if any(qualifies(c, e, rings[c]) for c in members):
                     joined = e
-            if joined >= 0:
-                break
-        end = s + int(duration[c])
-        if joined < 0:
-            joined = len(starts)
-            starts.append(s)
-            ends.append(end)
-            discs.append({di, dj})
-            ring.append(nb)
-            sx.append(float(x[c]))
-            sy.append(float(y[c]))
-            cnt.append(1)
-            open_ev.append(joined)
-        else:
-            ends[joined] = max(ends[joined], end)
-            discs[joined].update((di, dj))
-            ring[joined].update(nb)
-            sx[joined] += float(x[c])
-            sy[joined] += float(y[c])
-            cnt[joined] += 1
-        event[c] = joined
+                    break
+            if joined < 0:
+                joined = len(starts)
+                starts.append(s)
+                ends.append(s)
+                discs.append(set())
+                ring.append(set())
+                sx.append(0.0)
+                sy.append(0.0)
+                cnt.append(0)
+                open_ev.append(joined)
+            for c in members:
+                ends[joined] = max(ends[joined], s + int(duration[c]))
+                discs[joined].update((int(body_i[c]), int(body_j[c])))
+                ring[joined].update(rings[c])
+                sx[joined] += float(x[c])
+                sy[joined] += float(y[c])
+                cnt[joined] += 1
+                event[c] = joined
+        i = j
     return Clustering(
         event=event,
         start=np.asarray(starts, dtype=np.int64),
         end=np.asarray(ends, dtype=np.int64),
     )
+
+
+def _root(parent: list[int], k: int) -> int:
+    """Union-find root with path halving."""
+    while parent[k] != k:
+        parent[k] = parent[parent[k]]
+        k = parent[k]
+    return k
+
+
+def crack_order(step: IntArray, x: FloatArray, y: FloatArray) -> IntArray:
+    """Rows in time order; cracks of one step by their crack point (x, then y), not by row.
+
+    The row order within a step follows the bond numbering; the crack points do not.
+    """
+    n = int(np.asarray(step).shape[0])
+    return np.lexsort((np.arange(n), np.asarray(y), np.asarray(x), np.asarray(step)))

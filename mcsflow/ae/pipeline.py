@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from mcsflow.ae.cluster import Clustering, cluster_cracks
+from mcsflow.ae.cluster import Clustering, cluster_cracks, crack_order
 from mcsflow.ae.store import open_group, read_rows
 from mcsflow.ae.tensor import accumulate_tensors, close_windows
 from mcsflow.ae.windows import check_window_max, crack_durations
@@ -301,7 +301,7 @@ def compute_events(
     n = c["step"].shape[0]
     ne = cl.start.shape[0]
     rank = np.empty(n, dtype=np.int64)
-    rank[np.lexsort((np.arange(n), c["step"]))] = np.arange(n)
+    rank[crack_order(c["step"], c["x"], c["y"])] = np.arange(n)
     cnt = np.bincount(cl.event, minlength=ne).astype(np.float64)
     xc = np.bincount(cl.event, weights=c["x"], minlength=ne) / np.maximum(cnt, 1)
     yc = np.bincount(cl.event, weights=c["y"], minlength=ne) / np.maximum(cnt, 1)

@@ -85,6 +85,20 @@ def test_events_are_numbered_in_time_order_whatever_the_row_order() -> None:
     assert list(ev) == [2, 0, 1]
 
 
+def test_cracks_of_one_step_cluster_whatever_their_row_order() -> None:
+    """A (1, 2), B (2, 3), C (3, 4) break in one step: A and C share nothing, B links them, so
+    they are one event in every row order (visited row by row, A then C then B would give 2).
+    With D (8, 9) unrelated in the same step: two events, numbered by crack point x."""
+    import itertools
+
+    xy = {"A": (0.0, 0.0), "B": (1e-3, 0.0), "C": (2e-3, 0.0), "D": (-5e-3, 0.0)}
+    bodies = {"A": (1, 2), "B": (2, 3), "C": (3, 4), "D": (8, 9)}
+    for perm in itertools.permutations("ABCD"):
+        ev = _run([7] * 4, [bodies[k] for k in perm], "shared_disc", xy=[xy[k] for k in perm])
+        got = dict(zip(perm, ev.tolist(), strict=True))
+        assert got == {"D": 0, "A": 1, "B": 1, "C": 1}, perm
+
+
 def test_two_cracks_in_a_store_cluster_or_not(tmp_path: Path) -> None:
     """End to end: the same two cracks give one event or two depending on the rule."""
     w = 10

@@ -1,0 +1,101 @@
+"""Cost of the body-wide AE taps on a break-heavy run: the same state stepped with taps on/off.
+
+Workload: a specimen (the ``specimen`` group of a store written by ``mcsflow generate`` or
+``mcsflow run``; crystals as clumps), built as the run layer builds it (Table 2 micro-parameters,
+Δt from ``[engine]``, W_max sized from ``[ae]``), with every bond's strengths scaled by
+``--weaken`` and the platens moving at ``--speed`` m/s each, so that cracks form continuously.
+After ``--prerun`` steps the state is checkpointed; ``--steps`` steps are then timed from it
+with taps on and off, interleaved within each repeat (the machine's load drifts), and the
+medians compared.  Prints one JSON line.
+
+Usage: ``python benchmarks/bench_ae_taps.py STORE [--study workflows/typical_conditions.toml]
+[--scale 0.1] [--steps 1500] [--repeats 3] [--threads 2]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import statistics
+import time
+from pathlib import Path
+
+from mcsflow.config.study import load_study
+from mcsflow.engine import Simulation
+from mcsflow.engine.kernels import layout as L
+from mcsflow.loading.checks import required_window_steps, set_timestep
+from mcsflow.materials import table_from_config
+from mcsflow.specimen.build import build_simulation, load_specimen
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("store", type=Path)
+    ap.add_argument("--study", type=Path, default=ROOT / "workflows" / "typical_conditions.toml")
+    ap.add_argument("--scale", type=float, default=0.1)
+    ap.add_argument("--weaken", type=float, default=0.3)
+    ap.add_argument("--speed", type=float, default=0.5)
+    ap.add_argument("--prerun", type=int, default=1500)
+    ap.add_argument("--steps", type=int, default=1500)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--threads", type=int, default=2)
+    args = ap.parse_args()
+    study = load_study(args.study)
+    study = study.model_copy(
+        update={"geometry": study.geometry.model_copy(update={"scale": args.scale})}
+    )
+    sim = build_simulation(load_specimen(args.store), study)
+    set_timestep(study.engine, sim)
+    table = table_from_config(study.materials, study.base_dir)
+    need = required_window_steps(study.ae, sim, table)
+    wmax = math.ceil(study.ae.window_max_factor * need)
+    sim.set_window_max(wmax)
+    s = sim.state
+    s.bond_ten[:] *= args.weaken
+    s.bond_coh[:] *= args.weaken
+    sim.set_wall_velocity(2, 0.0, args.speed)  # bottom platen up
+    sim.set_wall_velocity(3, 0.0, -args.speed)  # top platen down
+    sim.threads = args.threads
+    sim.run(args.prerun)
+    sim.drain_cracks(final=False)
+    sim.drain_taps(final=False)
+    ck = sim.get_state()
+    times: dict[bool, list[float]] = {True: [], False: []}
+    out: dict[str, float | int | str] = {}
+    for _ in range(args.repeats):
+        for taps in (True, False):
+            d = {k: v.copy() for k, v in ck.items()}
+            d["engine.iv"][L.IV_TAPS_ON] = 1 if taps else 0
+            run = Simulation.from_state(d, sim.table, threads=args.threads)
+            c0 = sum(run.crack_counts())
+            t0 = time.perf_counter()
+            run.run(args.steps)
+            times[taps].append(time.perf_counter() - t0)
+            key = "taps" if taps else "no_taps"
+            out[f"{key}_cracks"] = sum(run.crack_counts()) - c0
+            out[f"{key}_tap_rows"] = int(run.drain_taps(final=True)["crack"].size)
+    on, off = statistics.median(times[True]), statistics.median(times[False])
+    out.update(
+        {
+            "n_discs": s.n_discs,
+            "n_clumps": s.n_clumps,
+            "window_max": wmax,
+            "steps": args.steps,
+            "taps_s": on,
+            "no_taps_s": off,
+            "taps_all_s": times[True],
+            "no_taps_all_s": times[False],
+            "overhead": on / off - 1.0,
+            "share_of_wall_time": (on - off) / on,
+            "load_avg": os.getloadavg()[0],
+        }
+    )
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
