@@ -10,8 +10,9 @@ tension: one crack, one event, source bodies 1 and 2.  What the catalog must hol
 * The broken bond is internal to the source (1 and 2 are both source bodies) and cancels, so
   M_xx(t) = ΔF_10,x (c_01,x - x_c) + ΔF_23,x (c_23,x - x_c), with ΔF_10 the change of the force
   disc 1 exerts on disc 0 since the break step's force pass (the reference the engine records;
-  so M(t_b) = 0), likewise 2 on 3, c the contact points and x_c the crack point.  The test takes these forces from a second, identical run
-  through ``Simulation.contacts()`` (not from the taps) at every step of the window.
+  so M(t_b) = 0), likewise 2 on 3, c the contact points and x_c the crack point.  The test
+  takes these forces from a second, identical run through ``Simulation.contacts()`` (not from
+  the taps) at every step of the window.
 * Released, disc 1 recoils toward 0 and the tension in 0-1 drops: ΔF_10,x < 0 at an arm < 0,
   so M_xx > 0 (an opening).
 * Bond energy: a pure axial stretch, F̄n = k̄n Ā Δd, E = F̄n Δd / 2 with Δd the stretch of 1-2
