@@ -13,6 +13,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from mcsflow.engine.bodies import THICKNESS_M
 from mcsflow.engine.buffers import ModelBuffers, grow_array
 from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.kernels.taps import body_ids, bond_strain_energy
@@ -40,7 +41,6 @@ _CRACK_DTYPES = {"step": np.int64, "bond": np.int64, "disc_i": np.int64, "disc_j
                  "tap_count": np.int64, "body_i": np.int64, "body_j": np.int64}  # fmt: skip
 _TAP_DTYPES = {"crack": np.int64, "source": np.int64, "other": np.int64, "offset": np.int32,
                "body": np.int64, "other_body": np.int64}  # fmt: skip
-THICKNESS_M = 1.0  # 2-D: forces and energies per metre of thickness
 
 _TAP_FIELDS = {
     "c_step": np.int64, "c_bond": np.int64, "c_i": np.int64, "c_j": np.int64,
