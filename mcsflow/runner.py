@@ -20,6 +20,7 @@ import contextlib
 import math
 import shutil
 import signal
+import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -229,17 +230,21 @@ class CompressionRun:
         """Advance until the stop rule fires; returns the summary (store closed complete).
 
         SIGINT (Ctrl-C) is answered at the next history sample: checkpoint, close the store
-        resumable, raise :class:`KeyboardInterrupt`.
+        resumable, raise :class:`KeyboardInterrupt`. Off the main thread (a Dask worker's task)
+        no handler is installed: Python allows signal handlers in the main thread only.
         """
         t0 = time.perf_counter()
         sim = self.sim
-        old = signal.getsignal(signal.SIGINT)
-        signal.signal(signal.SIGINT, self._on_sigint)
+        main = threading.current_thread() is threading.main_thread()
+        old = signal.getsignal(signal.SIGINT) if main else None
+        if main:
+            signal.signal(signal.SIGINT, self._on_sigint)
         try:
             with numba_threads(self.study.engine.threads):
                 reason = self._loop(progress)
         finally:
-            signal.signal(signal.SIGINT, old)
+            if main:
+                signal.signal(signal.SIGINT, old)
         nt, ns = sim.crack_counts()
         return RunSummary(
             peak_stress_Pa=float(self.rule.peak_stress),

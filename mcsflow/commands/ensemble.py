@@ -2,11 +2,73 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import typer
 
-from mcsflow.commands._common import register_not_built
+from mcsflow.commands._common import cli_errors, print_json
+
+HEADLINE = ("peak_stress", "modulus", "peak_strain")
 
 
 def register(app: typer.Typer) -> None:
     """Add the `ensemble` command to the CLI."""
-    register_not_built(app, "ensemble", "Seed ensembles on Dask.", "calibration issue")
+
+    @app.command("ensemble", help="Run K specimen seeds of a study on Dask and summarise them.")
+    @cli_errors
+    def ensemble(
+        config: Path = typer.Argument(..., help="study file (TOML)"),
+        seeds: int = typer.Option(..., "--seeds", min=1, help="number of members K"),
+        out: Path = typer.Option(..., "--out", help="ensemble folder (one run store per member)"),
+        scale: float | None = typer.Option(None, "--scale", help="override geometry.scale"),
+        first_seed: int | None = typer.Option(
+            None, "--first-seed", help="seed of the first member (default: study.seed)"
+        ),
+        workers: int | None = typer.Option(
+            None, "--workers", help="LocalCluster workers on 127.0.0.1 (default: one per core)"
+        ),
+        scheduler: str | None = typer.Option(
+            None, "--scheduler", help="address of a running Dask scheduler (tcp://host:port)"
+        ),
+        threads: int | None = typer.Option(
+            None, "--threads", help="numba threads per member (default: cores / workers)"
+        ),
+        retries: int = typer.Option(2, "--retries", help="retries of a failing member"),
+        as_json: bool = typer.Option(False, "--json", help="last line: the summary as JSON"),
+    ) -> None:
+        """Run K realisations (specimen seed varied) into OUT and print their statistics."""
+        from mcsflow.calibrate.cluster import ClusterSpec, dask_client
+        from mcsflow.calibrate.ensemble import run_ensemble, seeds_for
+        from mcsflow.config import load_study
+
+        study = load_study(config).with_overrides(**{"geometry.scale": scale})
+        spec = ClusterSpec(workers=workers, scheduler=scheduler, threads=threads, retries=retries)
+        members = seeds_for(study, seeds, first_seed)
+
+        def log(msg: str) -> None:
+            if not as_json:
+                typer.echo(msg, err=True)
+
+        with dask_client(spec) as client:
+            res = run_ensemble(
+                study,
+                members,
+                out,
+                client,
+                threads=spec.member_threads(),
+                retries=retries,
+                log=log,
+            )
+        s = res.summary
+        if as_json:
+            line = {"out": str(out), "members": s["members"], "ok": s["ok"]}
+            line |= {"failed": s["failed"], "reused": s["reused"]}
+            line |= {k: s[k] for k in HEADLINE}
+            line |= {k: s[k] for k in s if k not in line and isinstance(s[k], dict)}
+            print_json(line)
+        else:
+            for ln in res.lines():
+                typer.echo(ln)
+            typer.echo(f"ensemble: {out / 'ensemble.zarr'}; band: {out / 'ensemble_band.png'}")
+        if s["ok"] == 0:
+            raise typer.Exit(1)

@@ -39,6 +39,11 @@ def register(app: typer.Typer) -> None:
         if resume and overwrite:
             raise fail("--resume and --overwrite: give one of them")
         try:
+            if resume and not _has_store(out):
+                # killed before its store existed (during genesis): nothing to resume yet
+                typer.echo(f"{out}: no run store yet; starting the run", err=True)
+                resume = False
+                overwrite = out.exists()  # an empty folder left behind
             if resume:
                 load_study(config)  # the file must still be valid; the stored config is used
                 study = config_from_store(out)
@@ -68,6 +73,13 @@ def register(app: typer.Typer) -> None:
         else:
             typer.echo(summary.paragraph())
             typer.echo(f"run store: {out}")
+
+
+def _has_store(out: Path) -> bool:
+    """Whether ``out`` holds (the start of) a run store; a missing or empty folder does not."""
+    if not out.exists():
+        return False
+    return not (out.is_dir() and not any(out.iterdir()))
 
 
 def _logger(quiet: bool):  # type: ignore[no-untyped-def]

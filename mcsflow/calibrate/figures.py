@@ -1,0 +1,71 @@
+"""The stress-strain band of an ensemble (matplotlib, non-interactive backend)."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+
+def band_figure(ds: xr.Dataset, path: Path, targets: dict[str, float] | None = None) -> Path:
+    """Members' curves, their mean and mean ± std band, the peaks; optional target marker.
+
+    ``ds`` is an ensemble dataset (:func:`mcsflow.calibrate.ensemble.ensemble_dataset`);
+    ``targets`` may hold ``peak_stress`` [Pa] and ``peak_strain`` [1] to mark the lab's peak.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = ds["status"].values == 0  # flag 0: ok
+    strain = ds["strain"].values * 1e3
+    curves = ds["stress_curve"].values[ok] / 1e6
+    fig, ax = plt.subplots(figsize=(6.0, 4.2), dpi=120)
+    for row in curves:
+        ax.plot(strain, row, color="0.6", lw=0.8)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns past the shortest run
+        n = np.sum(np.isfinite(curves), axis=0)
+        mean = np.nanmean(curves, axis=0)
+        std = np.nanstd(curves, axis=0, ddof=1) if curves.shape[0] > 1 else np.zeros_like(mean)
+    full = n == curves.shape[0]
+    ax.plot(strain[full], mean[full], color="C0", lw=1.8, label=f"mean of {curves.shape[0]}")
+    if curves.shape[0] > 1:
+        ax.fill_between(
+            strain[full],
+            (mean - std)[full],
+            (mean + std)[full],
+            color="C0",
+            alpha=0.25,
+            label="mean ± std",
+        )
+    ax.plot(
+        ds["peak_strain"].values[ok] * 1e3,
+        ds["peak_stress"].values[ok] / 1e6,
+        "o",
+        ms=4,
+        color="C1",
+        label="member peaks",
+    )
+    if targets and "peak_stress" in targets and "peak_strain" in targets:
+        ax.plot(
+            targets["peak_strain"] * 1e3,
+            targets["peak_stress"] / 1e6,
+            "*",
+            ms=12,
+            color="C3",
+            label="target peak",
+        )
+    ax.set_xlabel("axial strain [‰]")
+    ax.set_ylabel("axial stress [MPa]")
+    ax.set_title(f"{int(ok.sum())} members, scale {float(ds.attrs.get('scale', np.nan)):g}")
+    ax.legend(loc="lower right", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
