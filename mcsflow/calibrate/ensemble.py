@@ -121,7 +121,7 @@ def run_ensemble(
     futures = {}
     for seed in seeds:
         store = member_store(out, seed)
-        done = read_record(store)
+        done = read_record(store, study, seed)
         if done is not None:
             records[seed] = done | {"reused": True}
             continue

@@ -60,10 +60,37 @@ def store_state(store: Path) -> str:
     return "complete" if attrs.get("complete") is True else "running"
 
 
-def read_record(store: Path) -> dict[str, Any] | None:
-    """The record of a finished member, or ``None`` if it has to be (re)run."""
+def _comparable(config: dict[str, Any]) -> dict[str, Any]:
+    """A study dict without what does not change the result (folder, thread count)."""
+    out = {k: v for k, v in config.items() if k != "base_dir"}
+    out["engine"] = {k: v for k, v in out.get("engine", {}).items() if k != "threads"}
+    return out
+
+
+def same_study(store: Path, study: Study, seed: int) -> bool:
+    """Whether the run store was made by ``study`` with ``study.seed = seed``."""
+    from mcsflow.io import run_config
+
+    try:
+        stored = run_config(store)
+    except (OSError, KeyError, ValueError):
+        return False
+    want = study.with_overrides(**{"study.seed": int(seed)}).model_dump(mode="json")
+    return _comparable(stored) == _comparable(want)
+
+
+def read_record(
+    store: Path, study: Study | None = None, seed: int | None = None
+) -> dict[str, Any] | None:
+    """The record of a finished member, or ``None`` if it has to be (re)run.
+
+    With ``study`` and ``seed`` the store must also have been made by that study (else the
+    member is stale: ``None``).
+    """
     rec = record_path(store)
     if not rec.is_file() or store_state(store) != "complete":
+        return None
+    if study is not None and seed is not None and not same_study(store, study, seed):
         return None
     try:
         data = json.loads(rec.read_text(encoding="utf-8"))
@@ -122,10 +149,13 @@ def run_member(study: Study, seed: int, store: str | Path, threads: int = 1) -> 
     ``engine.threads = threads``. Errors propagate (the ensemble retries and reports them).
     """
     store = Path(store)
-    done = read_record(store)
+    done = read_record(store, study, seed)
     if done is not None:
         return done | {"reused": True}
     t0 = time.perf_counter()
+    if store_state(store) != "missing" and not same_study(store, study, seed):
+        shutil.rmtree(store)  # made by another study (stale): start again
+        record_path(store).unlink(missing_ok=True)
     study = study.with_overrides(**{"study.seed": int(seed), "engine.threads": int(threads)})
     store.parent.mkdir(parents=True, exist_ok=True)
     how = _simulate(study, store, threads)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 import typer
@@ -38,7 +39,8 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Run K realisations (specimen seed varied) into OUT and print their statistics."""
         from mcsflow.calibrate.cluster import ClusterSpec, dask_client
-        from mcsflow.calibrate.ensemble import run_ensemble, seeds_for
+        from mcsflow.calibrate.ensemble import member_store, run_ensemble, seeds_for
+        from mcsflow.calibrate.member import read_record
         from mcsflow.config import load_study
 
         study = load_study(config).with_overrides(**{"geometry.scale": scale})
@@ -49,7 +51,10 @@ def register(app: typer.Typer) -> None:
             if not as_json:
                 typer.echo(msg, err=True)
 
-        with dask_client(spec) as client:
+        pending = [s for s in members if read_record(member_store(out, s), study, s) is None]
+        # nothing to run (a rerun of a finished ensemble): no cluster is started
+        cluster = dask_client(spec) if pending else contextlib.nullcontext(None)
+        with cluster as client:
             res = run_ensemble(
                 study,
                 members,
