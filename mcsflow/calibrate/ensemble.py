@@ -133,7 +133,7 @@ def run_ensemble(
         log(f"{len(records)} finished member(s) read back: seeds {sorted(records)}")
     if futures:
         log(f"running {len(futures)} member(s) on Dask ({threads} numba thread(s) each)")
-    for fut in as_completed(list(futures)):
+    for fut in as_completed(list(futures)) if futures else ():
         seed = futures[fut]
         try:
             rec = fut.result()
