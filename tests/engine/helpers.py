@@ -57,3 +57,17 @@ def bonded_specimen(
     )
     sim.dt = 0.8 * sim.critical_timestep()
     return sim
+
+
+def pair_frame(sim: Simulation, row: int) -> tuple[float, float]:
+    """(F_n, F_s) of contact ``row`` of ``sim.contacts()`` in the pair's own frame: F_n the
+    compressive normal force on i [N] (along j → i), F_s its component along t = (−n_y, n_x)
+    [N], with n the unit vector from i to j."""
+    s = sim.state
+    c = sim.contacts()
+    i, j = int(c["i"][row]), int(c["j"][row])
+    dx, dy = s.x[j] - s.x[i], s.y[j] - s.y[i]
+    d = math.hypot(dx, dy)
+    nx, ny = dx / d, dy / d
+    fx, fy = float(c["fx"][row]), float(c["fy"][row])
+    return -(fx * nx + fy * ny), -fx * ny + fy * nx

@@ -93,11 +93,10 @@ def test_shear_break_phi0(table: MaterialTable) -> None:
     ],
 )
 def test_capped_mohr_coulomb(sig_n: float, tau: float, phi: float, expected: int) -> None:
-    """τ̄_c = pb_coh − min(σ, pb_ten) tan φ̄ (σ = F̄_n/Ā, tension +), tension checked first."""
+    """τ̄_c = pb_coh − min(σ, pb_ten) tan φ̄ (σ = F̄_n/Ā, tension +), tension checked first;
+    pb_coh = 1, pb_ten = 2 and the expected modes worked out by hand in the table."""
     coh = 1.0
     ten = 2.0
-    tau_c = coh - min(sig_n, ten) * math.tan(math.radians(phi))
-    assert (2 if tau >= tau_c else 0) == expected
     tanphi = math.tan(math.radians(phi))
     assert pbond_mode(sig_n * AREA, tau * AREA, 0.0, RBAR, ten, coh, tanphi, 1.0) == expected
     assert pbond_mode(sig_n * AREA, -tau * AREA, 0.0, RBAR, ten, coh, tanphi, 1.0) == expected
