@@ -17,8 +17,14 @@ def paper_law(x: np.ndarray) -> np.ndarray:
     return ref.EQ22["a"] + paper_amp * np.exp(x / ref.EQ22["d"])
 
 
-def test_b_c_equivalence_constant() -> None:
-    assert paper_amp == pytest.approx(0.056 * math.exp(1721.5 / 16402.1), rel=1e-12)
+def test_identifiable_form_is_the_printed_law() -> None:
+    """The printed eq 22, y = −37.65 + 0.056 exp((x + 1721.5)/16402.1) (paper-equations.md),
+    evaluated term by term from the printed numbers, equals the fitted form a + B exp(x/d) at
+    every step of a paper-scale run (so B = b exp(c/d), not b exp(−c/d) or b)."""
+    x = np.linspace(0.0, 150_000.0, 31)
+    printed = -37.65 + 0.056 * np.exp((x + 1721.5) / 16402.1)
+    np.testing.assert_allclose(paper_law(x), printed, rtol=1e-12)
+    assert paper_amp / 0.056 == pytest.approx(1.11, abs=0.005)  # exp(0.105): the shift matters
 
 
 def test_exact_data_recovered() -> None:

@@ -235,6 +235,9 @@ def test_critical_step_value_against_its_formula(table: MaterialTable) -> None:
     want = min(math.sqrt(m / k_tran), math.sqrt(inertia / k_rot))
     assert math.sqrt(inertia / k_rot) < math.sqrt(m / k_tran)  # rotation sets it here
     assert sim.critical_timestep() == pytest.approx(want, rel=1e-12)
+    # the same pair as two rings (I × 100): now translation sets it, √(m / k_tran)
+    st.inertia[:] *= 100.0
+    assert sim.critical_timestep() == pytest.approx(math.sqrt(m / k_tran), rel=1e-12)
 
 
 def test_explicit_scheme_is_stable_at_the_critical_step(table: MaterialTable) -> None:

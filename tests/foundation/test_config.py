@@ -94,6 +94,14 @@ def test_schema_accepts_defaults_and_rejects_unknown_keys() -> None:
 
 
 def test_workflow_studies_load() -> None:
+    """Every shipped workflow study loads and keeps the paper's typical conditions (Table 1:
+    n_lab 0.405, pore filling 0.182, 50 x 100 mm) unless it says otherwise in its name."""
     studies = sorted((Path(__file__).parents[2] / "workflows").glob("*.toml"))
+    assert any(p.name == "typical_conditions.toml" for p in studies)
     for p in studies:
-        load_study(p)
+        s = load_study(p)
+        assert s.base_dir == str(p.parent.resolve()), p.name
+        assert 0.0 < s.geometry.scale <= 1.0, p.name
+        if p.name.startswith("typical_conditions"):
+            assert (s.composition.n_lab, s.composition.pore_filling) == (0.405, 0.182), p.name
+            assert (s.geometry.width, s.geometry.height) == (0.05, 0.10), p.name
