@@ -35,8 +35,9 @@ def test_summary_numbers(report: dict) -> None:
     assert t["peak_stress"] == pytest.approx(SIGMA_P, rel=1e-12)
     assert t["peak_strain"] == pytest.approx(EPS_P, rel=1e-12)
     u = 1.0 - 1.0 / math.sqrt(2.0)
-    # history sampled every 2.5e-5 strain: linear interpolation of the 50 % crossing, 0.5 %
-    assert t["modulus_secant"] == pytest.approx(E0 / (4 * u), rel=5e-3)
+    # history sampled every 2.5e-5 strain: linear interpolation of the 50 % crossing is off by
+    # 1.8e-5 of E50 for this curve (macro_parameters on history_rows()); 1e-4 allows 5x that
+    assert t["modulus_secant"] == pytest.approx(E0 / (4 * u), rel=1e-4)
     assert t["comparison"]["peak_stress"]["numerical"] == 4.80e6
     g = report["crack_growth"]
     assert g["status"] == "ok"

@@ -53,7 +53,9 @@ def test_linear_part_and_bond_act_together_on_an_overlapped_pair(table: Material
     # the bond integrates v_n Δt along the turning normal (s/d ≈ 5e-5 rad), the linear part
     # reads the overlap: the two agree to (s/d)² here
     assert fn == pytest.approx(kn * ovl + knb * (ovl - ov0), rel=1e-6)
-    assert fs == pytest.approx((ks + ksb) * slid, rel=1e-4)
+    # the shear springs integrate v_t Δt along the turning tangent, y − y0 is the straight
+    # offset: they differ by 1.05e-4 of F_s here (measured), from the 5e-5 rad of turning
+    assert fs == pytest.approx((ks + ksb) * slid, rel=3e-4)
     assert fn > 1.1 * kn * ovl and fs > 1.4 * ks * slid  # both parts matter here
     assert float(st.bond_fn[0]) == pytest.approx(-knb * (ovl - ov0), rel=1e-4)
     assert abs(fs) < table[0].friction * kn * ovl  # the linear part sticks
@@ -199,13 +201,13 @@ def test_clump_disc_collision_conserves_momentum_and_angular_momentum(
 
     p0 = momenta()
     touched = 0
-    for _ in range(40000):
-        sim.run(1)
+    for _ in range(10000):
+        sim.run(5)
         if sim.contacts()["i"].size:
             touched += 1
         elif touched:
             break
-    assert touched > 20
+    assert touched > 4
     p1 = momenta()
     scale = float(st.mass[3]) * 0.3
     assert p1[0] == pytest.approx(p0[0], abs=1e-12 * scale)

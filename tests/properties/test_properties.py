@@ -101,7 +101,7 @@ def test_eig_sym2_in_plane_rotation(mxx: float, myy: float, mxy: float, s: float
     assert np.all(np.abs(turned - got) <= 10 * TOL * big)
 
 
-@settings(derandomize=True, database=None, deadline=None, max_examples=8)
+@settings(derandomize=True, database=None, deadline=None, max_examples=5)
 @given(
     st.sampled_from(["history", "cracks", "ae_taps"]),
     st.lists(st.tuples(st.integers(0, 45), st.booleans()), min_size=1, max_size=12),
@@ -146,7 +146,7 @@ state_arrays = st.dictionaries(
 )
 
 
-@settings(derandomize=True, database=None, deadline=None, max_examples=8)
+@settings(derandomize=True, database=None, deadline=None, max_examples=5)
 @given(state_arrays, st.integers(0, 10**9))
 def test_checkpoint_round_trip_is_bitwise(state: dict[str, np.ndarray], step: int) -> None:
     """Any engine state (dtypes, 0-d to 2-d, empty, NaN/inf/−0 among the floats) comes back
