@@ -323,6 +323,7 @@ class Pipeline:
         else:
             self.work.mkdir(parents=True, exist_ok=True)
             self.state = {"version": STATE_VERSION, "identity": ident, "stages": {}}
+            self.state["command"] = self.opt.command
             self.save()
 
     def stage(self, name: str) -> dict[str, Any]:
@@ -520,8 +521,8 @@ class Pipeline:
             "",
             f"Study `{p['study']}` ({cal[p['calibrated']]}), scale {self.opt.scale:g}, seed "
             f"{p['seed']}, engine threads {p['threads']}; finished {p['finished_utc']}. Made by "
-            f"`{self.opt.command}` (this file is generated: every number below was measured by "
-            "that command).",
+            f"`{self._made_by()}` (this file is generated: every number below was measured by "
+            "the pipeline).",
             "",
             "## Pipeline",
             "",
@@ -559,6 +560,12 @@ class Pipeline:
             level=2,
         )
         return "\n".join(lines) + "\n" + body
+
+    def _made_by(self) -> str:
+        first = str(self.state.get("command") or self.opt.command)
+        if first == self.opt.command:
+            return first
+        return f"{first}`, results written again by `{self.opt.command}"
 
     def _stage_result(self, stage: str, p: dict[str, Any]) -> str:
         s = p.get(stage) or {}
