@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 import shutil
 import signal
 import threading
@@ -71,6 +72,36 @@ class RunSummary:
             f"({self.cracks_tensile} tensile, {self.cracks_shear} shear) in {self.steps} steps; "
             f"stopped by {self.stopped_by.replace('_', ' ')}; wall time {self.seconds:.1f} s."
         )
+
+
+HOLD_ENV = "MCSFLOW_HOLD"
+"""Synchronisation hook for tests: ``STEP[,STEP...]:PATH``. At the first history sample at or
+after each listed step (its row appended, before the checkpoint or flush of that sample) the run
+writes PATH, holding the step, and waits until PATH is removed. A test can then kill, interrupt or
+read the run at a known step however slow the machine is. Unset: no effect."""
+
+
+class _Hold:
+    """The :data:`HOLD_ENV` hook (parsed once per run)."""
+
+    def __init__(self, spec: str | None) -> None:
+        self.steps: list[int] = []
+        self.path: Path | None = None
+        if spec:
+            steps, _, path = spec.partition(":")
+            self.steps = sorted(int(s) for s in steps.split(",") if s.strip())
+            self.path = Path(path)
+
+    def __call__(self, step: int) -> None:
+        if self.path is None or not self.steps or step < self.steps[0]:
+            return
+        while self.steps and self.steps[0] <= step:
+            self.steps.pop(0)
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        tmp.write_text(str(step), encoding="utf-8")
+        os.replace(tmp, self.path)
+        while self.path.exists():
+            time.sleep(0.01)
 
 
 Progress = Callable[[Probe, float], None]
@@ -161,6 +192,7 @@ class CompressionRun:
         self.interrupted = False
         self.flush_seconds = out.live_flush_seconds
         self._last_flush = time.monotonic()
+        self._hold = _Hold(os.environ.get(HOLD_ENV))
 
     # -------------------------------------------------------------- persistence
     def _extra(self) -> dict[str, Any]:
@@ -278,11 +310,13 @@ class CompressionRun:
                 progress(p, rate)
             if reason is not None:
                 break
-            if sim.step % self.ckpt_every == 0 or self.interrupted:
+            self._hold(p.step)
+            stop = self.interrupted  # read once: a SIGINT from here on waits for the next sample
+            if sim.step % self.ckpt_every == 0 or stop:
                 self.checkpoint()
             else:
                 self._live_flush()
-            if self.interrupted:
+            if stop:
                 self.store.close(complete=False)
                 raise KeyboardInterrupt
         self._drain(final=True)

@@ -4,7 +4,11 @@ A tiny deterministic "engine" (an 8-vector updated every step) drives the store 
 the real run does: history rows, cracks with their contiguous ae_taps rows, snapshots,
 checkpoints with engine state + extra, resume from the last checkpoint.
 
-    python fake_run.py OUT --steps 300 --checkpoint-every 100 [--sleep S] [--resume]
+    python fake_run.py OUT --steps 300 --checkpoint-every 100 [--sleep S] [--hold-at 110,130]
+                       [--resume]
+
+``--hold-at``: after each listed step (its rows and any checkpoint written) print ``hold STEP``
+and wait for a line on stdin, so a test acts at a known step on a machine of any speed.
 """
 
 from __future__ import annotations
@@ -60,7 +64,14 @@ def snapshot(store: RunStore, point: str, x: np.ndarray, step: int) -> None:
     )
 
 
-def run(out: Path, steps: int, every: int, pause: float, resume: bool) -> None:
+def run(
+    out: Path,
+    steps: int,
+    every: int,
+    pause: float,
+    resume: bool,
+    hold: frozenset[int] = frozenset(),
+) -> None:
     if resume:
         store = RunStore.open_for_resume(out)
         ck = store.load_checkpoint()
@@ -141,6 +152,9 @@ def run(out: Path, steps: int, every: int, pause: float, resume: bool) -> None:
             store.checkpoint(step, {"x": x}, {"tensile": tensile})
             print(f"checkpoint {step}", flush=True)
         print(f"step {step}", flush=True)
+        if step in hold:
+            print(f"hold {step}", flush=True)
+            sys.stdin.readline()
         if pause:
             time.sleep(pause)
     snapshot(store, "final", x, steps)
@@ -154,9 +168,11 @@ def main() -> int:
     p.add_argument("--steps", type=int, default=300)
     p.add_argument("--checkpoint-every", type=int, default=100)
     p.add_argument("--sleep", type=float, default=0.0)
+    p.add_argument("--hold-at", default="")
     p.add_argument("--resume", action="store_true")
     a = p.parse_args()
-    run(a.out, a.steps, a.checkpoint_every, a.sleep, a.resume)
+    hold = frozenset(int(s) for s in a.hold_at.split(",") if s)
+    run(a.out, a.steps, a.checkpoint_every, a.sleep, a.resume, hold)
     return 0
 
 

@@ -132,6 +132,7 @@ def _fake_run(out: Path, *extra: str) -> subprocess.Popen[str]:
             "60",
             *extra,
         ],
+        stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -154,10 +155,10 @@ def test_kill_9_then_resume_gives_the_uninterrupted_rows(tmp_path: Path) -> None
     ref = tmp_path / "ref.zarr"
     _finish(_fake_run(ref))
     killed = tmp_path / "killed.zarr"
-    proc = _fake_run(killed, "--sleep", "0.005")
+    proc = _fake_run(killed, "--hold-at", "110")
     assert proc.stdout is not None
-    for line in proc.stdout:  # kill between checkpoints 60 and 120, after snapshot B (100)
-        if line.strip() == "step 110":
+    for line in proc.stdout:  # kill between checkpoints 60 and 120, after snapshot B (100):
+        if line.strip() == "hold 110":  # the writer waits there, so the kill lands at step 110
             proc.send_signal(signal.SIGKILL)
             break
     proc.communicate(timeout=60)  # reap and close the pipes

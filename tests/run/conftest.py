@@ -1,8 +1,14 @@
-"""Session fixtures of the run tests: one tiny specimen store and one uninterrupted reference run.
+"""Session fixtures of the run tests: one tiny specimen store and two uninterrupted runs of it.
 
 The specimen is generated once per session (about 720 discs, one numba thread: a few seconds)
-and every run uses it through ``--specimen``; the reference run goes through the real CLI in a
-subprocess, as every run of these tests does.
+and every run uses it through ``--specimen``; the runs go through the real CLI in a subprocess,
+as every run of these tests does:
+
+- ``reference_run``: the small study run past its peak to the post-peak stop (strain limit
+  raised to 2 %, about 14,000 steps), the one real run whose mechanics the suite checks;
+- ``short_reference``: the same specimen stopped at 1 per mille (about 3,300 steps, a
+  checkpoint every 1,000 steps, live flush on every sample), the uninterrupted twin of the
+  kill -9, Ctrl-C, live-reader and disk-full tests (they compare their stores bit for bit).
 """
 
 from __future__ import annotations
@@ -38,6 +44,18 @@ def run_cli(*args: str | Path, timeout: float = 600) -> subprocess.CompletedProc
     return subprocess.run(
         mcsflow_cmd(*args), capture_output=True, text=True, env=cli_env(), timeout=timeout
     )
+
+
+POST_PEAK: dict[str, dict[str, object]] = {"loading": {"strain_limit": 0.02}}
+"""The reference run's change to the small study: a strain limit beyond the post-peak stop."""
+
+SHORT: dict[str, dict[str, object]] = {
+    "loading": {"strain_limit": 0.001, "monitoring_strains": [0.0004, 0.0008]},
+    "output": {"checkpoint_every": 1000, "live_flush_seconds": 0.0},
+}
+"""The short runs' changes: stop at 1 per mille (snapshots at 0.4 and 0.8 per mille);
+checkpoints at steps 1000 (after the relaxation), 2000 and 3000; every history sample committed
+at once (only when rows become visible changes, never the rows)."""
 
 
 def study_variant(tmp: Path, name: str, **sections: dict[str, object]) -> Path:
@@ -106,19 +124,33 @@ def specimen_store(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @dataclass(frozen=True)
 class Reference:
-    """An uninterrupted run of the small study: its store and its ``--json`` summary."""
+    """An uninterrupted run of a small-study variant: its config, store and ``--json`` summary."""
 
+    config: Path
     store: Path
     summary: dict[str, object]
     stdout: str
     stderr: str
 
 
-@pytest.fixture(scope="session")
-def reference_run(tmp_path_factory: pytest.TempPathFactory, specimen_store: Path) -> Reference:
-    """The small study run to its stop rule through the CLI (``--json``)."""
-    out = tmp_path_factory.mktemp("reference") / "run.zarr"
-    proc = run_cli("run", SMALL_STUDY, "--out", out, "--specimen", specimen_store, "--json")
+def _reference(
+    tmp: Path, specimen: Path, name: str, sections: dict[str, dict[str, object]]
+) -> Reference:
+    cfg = study_variant(tmp, name, **sections)
+    out = tmp / f"{name}.zarr"
+    proc = run_cli("run", cfg, "--out", out, "--specimen", specimen, "--json")
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout.strip().splitlines()[-1])
-    return Reference(out, summary, proc.stdout, proc.stderr)
+    return Reference(cfg, out, summary, proc.stdout, proc.stderr)
+
+
+@pytest.fixture(scope="session")
+def reference_run(tmp_path_factory: pytest.TempPathFactory, specimen_store: Path) -> Reference:
+    """The small study run past its peak to the post-peak stop through the CLI (``--json``)."""
+    return _reference(tmp_path_factory.mktemp("reference"), specimen_store, "post_peak", POST_PEAK)
+
+
+@pytest.fixture(scope="session")
+def short_reference(tmp_path_factory: pytest.TempPathFactory, specimen_store: Path) -> Reference:
+    """The small study stopped at 1 per mille (:data:`SHORT`), uninterrupted."""
+    return _reference(tmp_path_factory.mktemp("short"), specimen_store, "short", SHORT)

@@ -4,6 +4,7 @@ kill -9 and Ctrl-C with bit-identical resume, live reading, refusals before any 
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import time
@@ -15,6 +16,7 @@ import xarray as xr
 import zarr
 
 from mcsflow.io import committed_rows, open_group, open_run, validate_store
+from mcsflow.runner import HOLD_ENV
 from tests.run.conftest import (
     SMALL_STUDY,
     Reference,
@@ -49,19 +51,63 @@ def _checkpoint_step(store: Path) -> int | None:
         return None
 
 
-def _wait_for(proc: subprocess.Popen[str], cond, timeout: float = 300.0) -> None:  # type: ignore[no-untyped-def]
-    t0 = time.monotonic()
-    while not cond():
-        assert proc.poll() is None, f"run ended before the condition: {proc.communicate()}"
-        assert time.monotonic() - t0 < timeout, "timed out waiting for the run"
-        time.sleep(0.05)
+class Held:
+    """A CLI run started with the runner's hold hook (:data:`mcsflow.runner.HOLD_ENV`): at each
+    listed step it writes a marker file and waits until the test removes it."""
+
+    def __init__(self, tmp: Path, steps: tuple[int, ...], *args: str | Path) -> None:
+        self.marker = tmp / "hold"
+        env = cli_env() | {HOLD_ENV: f"{','.join(map(str, steps))}:{self.marker}"}
+        self.proc = subprocess.Popen(
+            mcsflow_cmd(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            env=env,
+        )  # fmt: skip
+
+    def wait(self, timeout: float = 600.0) -> int:
+        """Wait until the run holds; returns the step it holds at."""
+        t0 = time.monotonic()
+        while not self.marker.exists():
+            if self.proc.poll() is not None:
+                raise AssertionError(f"run ended before the hold: {self.proc.communicate()}")
+            assert time.monotonic() - t0 < timeout, "timed out waiting for the hold"
+            time.sleep(0.02)
+        return int(self.marker.read_text(encoding="utf-8"))
+
+    def release(self) -> None:
+        os.remove(self.marker)
+
+    def finish(self, timeout: float = 600.0) -> tuple[str, str]:
+        try:
+            return self.proc.communicate(timeout=timeout)
+        finally:
+            if self.proc.poll() is None:
+                self.proc.kill()
+                self.proc.communicate()
 
 
-def test_run_reaches_stop_rule_and_validates(reference_run: Reference) -> None:
+# Reference of the small study past its peak, measured over seven specimens of it (seeds
+# 20260101 and 1-6, scale 0.06, one thread; mcsflow run with strain_limit 0.02, 2026-12-15):
+#   σ_p  3.41-5.55 MPa, mean 4.46, sd 0.80 (18 %)
+#   E₅₀  819-1044 MPa,  mean 928,  sd 81   (8.7 %)
+#   ε_p  3.79-6.17 ‰,   mean 5.23, sd 0.73 (14 %)
+#   cracks 56-220, mean 126, sd 52; tensile share 0.90-0.96, mean 0.93, sd 0.026
+#   stop: post-peak in every one, after 10,600-17,400 steps
+# One specimen is checked against mean ± 3 sd (a regression that moves the response by more
+# than the specimen-to-specimen noise fails; one that moves it less cannot be told from it).
+SIGMA_P = (4.46e6, 0.80e6)
+E50 = (928e6, 81e6)
+EPS_P = (5.23e-3, 0.73e-3)
+
+
+def _within(value: float, ref: tuple[float, float], k: float = 3.0) -> bool:
+    return abs(value - ref[0]) <= k * ref[1]
+
+
+def test_run_reaches_post_peak_stop_and_validates(reference_run: Reference) -> None:
     ref = reference_run
     s = ref.summary
     assert list(s) == SUMMARY_KEYS
-    assert s["stopped_by"] in ("post_peak", "strain_limit")
+    assert s["stopped_by"] == "post_peak"
     assert validate_store(ref.store) == []
     tree = xr.open_datatree(ref.store, engine="zarr", chunks={})
     assert {"specimen", "history", "cracks", "ae_taps", "snapshots"} <= set(tree.children)
@@ -73,8 +119,9 @@ def test_run_reaches_stop_rule_and_validates(reference_run: Reference) -> None:
     k = int(np.argmax(stress))
     assert s["peak_stress_Pa"] == stress[k] and s["peak_strain"] == strain[k]
     assert h["step"].values[-1] == s["steps"]
-    if s["stopped_by"] == "post_peak":  # the first sample under 0.7 peak after the peak ends it
-        assert stress[-1] < 0.7 * stress[k] and np.all(stress[k:-1] >= 0.7 * stress[k])
+    # the first sample under 0.7 peak after the peak ends it
+    assert stress[-1] < 0.7 * stress[k] and np.all(stress[k:-1] >= 0.7 * stress[k])
+    assert k < stress.size - 2  # a post-peak branch, not a last-sample peak
     assert np.all(np.diff(h["step"].values) > 0) and np.all(np.diff(strain) > 0)
     cracks = open_group(ref.store, "cracks").load()
     assert cracks.sizes["crack"] == s["cracks"] > 0
@@ -94,98 +141,132 @@ def test_run_reaches_stop_rule_and_validates(reference_run: Reference) -> None:
     assert "Peak stress" not in ref.stdout  # --json: the summary line only
 
 
+def test_real_run_mechanics_against_the_seed_spread(reference_run: Reference) -> None:
+    """σ_p, E₅₀, ε_p and the crack counts of the reference run within 3 sd of the seven-seed
+    spread above (macro parameters as ``mcsflow report`` computes them)."""
+    from mcsflow.analysis import macro_parameters
+
+    h = open_group(reference_run.store, "history").load()
+    m = macro_parameters(h["strain"].values, h["stress"].values)
+    assert _within(m.peak_stress, SIGMA_P), m.peak_stress
+    assert _within(m.modulus_secant, E50), m.modulus_secant
+    assert _within(m.peak_strain, EPS_P), m.peak_strain
+    s = reference_run.summary
+    assert 20 <= s["cracks"] <= 126 + 3 * 52
+    assert 0.85 <= s["cracks_tensile"] / s["cracks"] <= 1.0
+
+
+def test_real_run_through_analyse_and_report(reference_run: Reference, tmp_path: Path) -> None:
+    """The engine's store through ``mcsflow analyse`` and ``mcsflow report``: every crack is
+    in one event, and the report's Table-3 numbers are the run's own."""
+    import shutil
+
+    store = tmp_path / "run.zarr"
+    shutil.copytree(reference_run.store, store)
+    proc = run_cli("analyse", store, "--json", "--workers", "0")
+    assert proc.returncode == 0, proc.stderr
+    events = open_group(store, "events").load()
+    n_ev = events.sizes["event"]
+    assert 0 < n_ev <= reference_run.summary["cracks"]
+    assert int(events["n_cracks"].values.sum()) == reference_run.summary["cracks"]
+    rep = run_cli("report", store, "--json")
+    assert rep.returncode == 0, rep.stderr
+    summary = json.loads(rep.stdout.strip().splitlines()[-1])
+    t3 = summary["table3"]
+    assert t3["peak_stress"] == reference_run.summary["peak_stress_Pa"]
+    assert t3["peak_strain"] == reference_run.summary["peak_strain"]
+    assert summary["ae_status"] == "ok"
+    assert validate_store(store) == []
+
+
 def test_kill9_then_resume_gives_the_same_rows(
-    tmp_path: Path, specimen_store: Path, reference_run: Reference
+    tmp_path: Path, specimen_store: Path, short_reference: Reference
 ) -> None:
+    """kill -9 while the short run holds at step 2300: its checkpoint is the one of step 2000
+    and the history rows 2100-2200 after it are committed (live flush on every sample), so the
+    resume has rows to drop; the resumed store is the uninterrupted one, bit for bit."""
+    cfg = short_reference.config
     out = tmp_path / "killed.zarr"
-    args = ("run", SMALL_STUDY, "--out", out, "--specimen", specimen_store, "--json")
-    proc = subprocess.Popen(
-        mcsflow_cmd(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env=cli_env(),
-    )  # fmt: skip
+    run = Held(tmp_path, (2300,), "run", cfg, "--out", out, "--specimen", specimen_store, "--json")
     try:
-        first: list[int] = []
-
-        def past_second_checkpoint() -> bool:
-            step = _checkpoint_step(out)
-            if step is not None and not first:
-                first.append(step)
-            return bool(first) and step is not None and step > first[0]
-
-        _wait_for(proc, past_second_checkpoint)
-        time.sleep(0.3)  # rows after the checkpoint get written, then the process dies
-        proc.kill()
+        assert run.wait() == 2300
+        assert _checkpoint_step(out) == 2000
+        assert open_group(out, "history")["step"].values[-1] == 2200  # committed past it
+        run.proc.kill()
     finally:
-        proc.communicate()
-    assert proc.returncode == -signal.SIGKILL
+        run.finish()
+    assert run.proc.returncode == -signal.SIGKILL
     assert zarr.open_group(str(out), mode="r").attrs["complete"] is False
-    resumed = run_cli("run", SMALL_STUDY, "--out", out, "--resume", "--json")
+    resumed = run_cli("run", cfg, "--out", out, "--resume", "--json")
     assert resumed.returncode == 0, resumed.stderr
     summary = json.loads(resumed.stdout.strip().splitlines()[-1])
-    ref = {k: v for k, v in reference_run.summary.items() if k != "seconds"}
+    ref = {k: v for k, v in short_reference.summary.items() if k != "seconds"}
     assert {k: v for k, v in summary.items() if k != "seconds"} == ref
     assert validate_store(out) == []
-    assert_same_store(out, reference_run.store)
+    assert_same_store(out, short_reference.store)
 
 
 def test_sigint_checkpoints_exits_130_and_resumes(
-    tmp_path: Path, specimen_store: Path, reference_run: Reference
+    tmp_path: Path, specimen_store: Path, short_reference: Reference
 ) -> None:
+    """Ctrl-C while the short run holds at step 1500 (between checkpoints): it is answered at
+    that sample with a checkpoint there, exit code 130 and a one-line hint; the resume is bit
+    for bit the uninterrupted run."""
+    cfg = short_reference.config
     out = tmp_path / "interrupted.zarr"
-    args = ("run", SMALL_STUDY, "--out", out, "--specimen", specimen_store)
-    proc = subprocess.Popen(
-        mcsflow_cmd(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env=cli_env(),
-    )  # fmt: skip
+    run = Held(tmp_path, (1500,), "run", cfg, "--out", out, "--specimen", specimen_store)
     try:
-        _wait_for(proc, lambda: _checkpoint_step(out) is not None)
-        time.sleep(0.5)
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=300)
+        assert run.wait() == 1500
+        run.proc.send_signal(signal.SIGINT)
+        run.release()
+        _, err = run.finish()
     finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 130, err
+        run.finish()
+    assert run.proc.returncode == 130, err
     last = err.strip().splitlines()[-1]
-    assert last.startswith("interrupted at step ") and "--resume" in last
-    step = int(last.split()[3].rstrip(":"))
-    assert _checkpoint_step(out) == step  # the checkpoint is at the step it stopped
+    assert last.startswith("interrupted at step 1500: checkpoint saved") and "--resume" in last
+    assert _checkpoint_step(out) == 1500  # the checkpoint is at the step it stopped
     assert committed_rows(out, "history") == open_group(out, "history").sizes["sample"]
-    assert open_group(out, "history")["step"].values[-1] == step
-    resumed = run_cli("run", SMALL_STUDY, "--out", out, "--resume", "--json")
+    assert open_group(out, "history")["step"].values[-1] == 1500
+    resumed = run_cli("run", cfg, "--out", out, "--resume", "--json")
     assert resumed.returncode == 0, resumed.stderr
-    assert_same_store(out, reference_run.store)
+    assert_same_store(out, short_reference.store)
 
 
 def test_live_reader_sees_rows_while_the_run_writes(
-    tmp_path: Path, specimen_store: Path, reference_run: Reference
+    tmp_path: Path, specimen_store: Path, short_reference: Reference
 ) -> None:
-    cfg = study_variant(tmp_path, "live", output={"live_flush_seconds": 0.0})
+    """A reader in another process opens the store while the short run holds at steps 1400,
+    1800 and 2200 (exactly the rows of the earlier samples are visible: live flush on every
+    sample) and as often as it can in between (every view an exact prefix of the final rows)."""
     out = tmp_path / "live.zarr"
-    args = ("run", cfg, "--out", out, "--specimen", specimen_store, "--json")
-    proc = subprocess.Popen(
-        mcsflow_cmd(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env=cli_env(),
-    )  # fmt: skip
+    holds = (1400, 1800, 2200)
+    ref_steps = open_group(short_reference.store, "history")["step"].values
+    args = ("run", short_reference.config, "--out", out, "--specimen", specimen_store, "--json")
+    run = Held(tmp_path, holds, *args)
     seen: list[int] = []
     try:
-        _wait_for(proc, lambda: _checkpoint_step(out) is not None)
-        while proc.poll() is None and len(set(seen)) < 4:
-            tree = open_run(out)  # from another process, while it writes
-            n = tree["history"].sizes["sample"]
-            steps = tree["history"]["step"].values
-            assert steps.shape == (n,) and np.all(np.diff(steps) > 0)
+        for k, want in enumerate(holds):
+            while not run.marker.exists() and run.proc.poll() is None:
+                if _checkpoint_step(out) is not None:  # reads while the run writes
+                    h = open_run(out)["history"]
+                    steps = h["step"].values
+                    assert steps.shape == (h.sizes["sample"],)
+                    np.testing.assert_array_equal(steps, ref_steps[: steps.size])
+                    seen.append(steps.size)
+                time.sleep(0.01)
+            assert run.wait() == want
+            n = open_run(out)["history"].sizes["sample"]
+            assert n == int(np.sum(ref_steps < want)), (k, n)  # every earlier sample, no more
             seen.append(n)
-            time.sleep(0.2)
-        proc.communicate(timeout=300)
+            run.release()
+        run.finish()
     finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0
-    assert len(set(seen)) >= 3, f"history did not grow visibly while running: {seen}"
-    assert seen == sorted(seen)
+        run.finish()
+    assert run.proc.returncode == 0
+    assert seen == sorted(seen) and len(set(seen)) >= 3
     final = open_group(out, "history")
-    assert final.sizes == open_group(reference_run.store, "history").sizes
+    assert final.sizes == open_group(short_reference.store, "history").sizes
     assert validate_store(out) == []
 
 

@@ -14,13 +14,13 @@ from typer.testing import CliRunner
 import mcsflow.io.writer as writer_mod
 from mcsflow.cli import app
 from mcsflow.io import committed_rows, open_run, validate_store
-from tests.run.conftest import SMALL_STUDY, Reference, assert_same_store, run_cli
+from tests.run.conftest import Reference, assert_same_store, run_cli
 
 
 def test_disk_full_mid_write_then_resume(
     tmp_path: Path,
     specimen_store: Path,
-    reference_run: Reference,
+    short_reference: Reference,
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     real = writer_mod._resize_and_fill
@@ -32,7 +32,7 @@ def test_disk_full_mid_write_then_resume(
 
     # how many writes a whole run makes: the disk fills up half-way through them
     monkeypatch.setattr(writer_mod, "_resize_and_fill", counting_write)
-    args = ["run", str(SMALL_STUDY), "--specimen", str(specimen_store)]
+    args = ["run", str(short_reference.config), "--specimen", str(specimen_store)]
     res = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "count.zarr")])
     assert res.exit_code == 0, res.output
     fail_at = max(2, calls["n"] // 2)
@@ -58,6 +58,6 @@ def test_disk_full_mid_write_then_resume(
     tree = open_run(out)
     for group in ("history", "cracks", "ae_taps"):
         assert tree[group].sizes[next(iter(tree[group].sizes))] == committed_rows(out, group)
-    resumed = run_cli("run", SMALL_STUDY, "--out", out, "--resume", "--json")
+    resumed = run_cli("run", short_reference.config, "--out", out, "--resume", "--json")
     assert resumed.returncode == 0, resumed.stderr
-    assert_same_store(out, reference_run.store)
+    assert_same_store(out, short_reference.store)
