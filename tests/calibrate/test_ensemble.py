@@ -18,6 +18,9 @@ from mcsflow.io import list_groups, open_group
 from tests.calibrate.conftest import FIRST_SEED, SEEDS, Ensemble, mcsflow
 
 HEADLINE = ("peak_stress", "modulus", "peak_strain")
+# the session ensemble compiles the numba kernels in each worker when the cache is cold: on a
+# loaded 2-core machine that alone took over 15 minutes (measured), beyond the suite's default
+pytestmark = pytest.mark.timeout(2400)
 
 
 def test_three_members_each_a_complete_analysed_store(ensemble_run: Ensemble) -> None:
