@@ -20,7 +20,9 @@ from tests.calibrate.conftest import FIRST_SEED, SEEDS, Ensemble, mcsflow
 HEADLINE = ("peak_stress", "modulus", "peak_strain")
 # the session ensemble compiles the numba kernels in each worker when the cache is cold: on a
 # loaded 2-core machine that alone took over 15 minutes (measured), beyond the suite's default
-pytestmark = pytest.mark.timeout(2400)
+# slow: the 3-member Dask ensemble on the tiny study is ~2 min of the 2-core CI budget (measured
+# on a clean clone, idle machine); run with -m slow
+pytestmark = [pytest.mark.timeout(2400), pytest.mark.slow]
 
 
 def test_three_members_each_a_complete_analysed_store(ensemble_run: Ensemble) -> None:

@@ -31,6 +31,8 @@ def _load():  # type: ignore[no-untyped-def]
 
 
 ts = _load()
+# slow: undamped engine runs at several step sizes; run with -m slow
+pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
