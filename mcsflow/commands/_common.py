@@ -17,6 +17,21 @@ R = TypeVar("R")
 
 EXIT_USAGE = 2
 
+# options of the commands that run seed ensembles on Dask (ensemble, calibrate)
+FIRST_SEED = typer.Option(
+    None, "--first-seed", help="seed of the first member (default: study.seed)"
+)
+WORKERS = typer.Option(
+    None, "--workers", help="LocalCluster workers on 127.0.0.1 (default: one per core)"
+)
+SCHEDULER = typer.Option(
+    None, "--scheduler", help="address of a running Dask scheduler (tcp://host:port)"
+)
+THREADS = typer.Option(
+    None, "--threads", help="numba threads per member (default: cores / workers)"
+)
+RETRIES = typer.Option(2, "--retries", help="retries of a failing member")
+
 
 def fail(message: str) -> typer.Exit:
     """Print ``error: message`` on stderr and return the exit (code 2) to raise."""

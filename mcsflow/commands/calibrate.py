@@ -6,7 +6,15 @@ from pathlib import Path
 
 import typer
 
-from mcsflow.commands._common import cli_errors, print_json
+from mcsflow.commands._common import (
+    FIRST_SEED,
+    RETRIES,
+    SCHEDULER,
+    THREADS,
+    WORKERS,
+    cli_errors,
+    print_json,
+)
 
 
 def register(app: typer.Typer) -> None:
@@ -31,23 +39,15 @@ def register(app: typer.Typer) -> None:
             [], "--scale", help="specimen scale of the evaluations; repeat for a ladder of sizes"
         ),
         seeds: int = typer.Option(3, "--seeds", min=1, help="members of each evaluation"),
-        first_seed: int | None = typer.Option(
-            None, "--first-seed", help="seed of the first member (default: study.seed)"
-        ),
+        first_seed: int | None = FIRST_SEED,
         tol: float = typer.Option(0.03, "--tol", help="relative tolerance on every target"),
         max_evals: list[int] = typer.Option(
             [4], "--max-evals", help="evaluations per scale (one number or one per --scale)"
         ),
-        workers: int | None = typer.Option(
-            None, "--workers", help="LocalCluster workers on 127.0.0.1 (default: one per core)"
-        ),
-        scheduler: str | None = typer.Option(
-            None, "--scheduler", help="address of a running Dask scheduler (tcp://host:port)"
-        ),
-        threads: int | None = typer.Option(
-            None, "--threads", help="numba threads per member (default: cores / workers)"
-        ),
-        retries: int = typer.Option(2, "--retries", help="retries of a failing member"),
+        workers: int | None = WORKERS,
+        scheduler: str | None = SCHEDULER,
+        threads: int | None = THREADS,
+        retries: int = RETRIES,
         as_json: bool = typer.Option(False, "--json", help="last line: the result as JSON"),
     ) -> None:
         """Calibrate the study; writes calibrated.toml, history.zarr and calibration.json."""

@@ -7,7 +7,15 @@ from pathlib import Path
 
 import typer
 
-from mcsflow.commands._common import cli_errors, print_json
+from mcsflow.commands._common import (
+    FIRST_SEED,
+    RETRIES,
+    SCHEDULER,
+    THREADS,
+    WORKERS,
+    cli_errors,
+    print_json,
+)
 
 HEADLINE = ("peak_stress", "modulus", "peak_strain")
 
@@ -22,19 +30,11 @@ def register(app: typer.Typer) -> None:
         seeds: int = typer.Option(..., "--seeds", min=1, help="number of members K"),
         out: Path = typer.Option(..., "--out", help="ensemble folder (one run store per member)"),
         scale: float | None = typer.Option(None, "--scale", help="override geometry.scale"),
-        first_seed: int | None = typer.Option(
-            None, "--first-seed", help="seed of the first member (default: study.seed)"
-        ),
-        workers: int | None = typer.Option(
-            None, "--workers", help="LocalCluster workers on 127.0.0.1 (default: one per core)"
-        ),
-        scheduler: str | None = typer.Option(
-            None, "--scheduler", help="address of a running Dask scheduler (tcp://host:port)"
-        ),
-        threads: int | None = typer.Option(
-            None, "--threads", help="numba threads per member (default: cores / workers)"
-        ),
-        retries: int = typer.Option(2, "--retries", help="retries of a failing member"),
+        first_seed: int | None = FIRST_SEED,
+        workers: int | None = WORKERS,
+        scheduler: str | None = SCHEDULER,
+        threads: int | None = THREADS,
+        retries: int = RETRIES,
         as_json: bool = typer.Option(False, "--json", help="last line: the summary as JSON"),
     ) -> None:
         """Run K realisations (specimen seed varied) into OUT and print their statistics."""
