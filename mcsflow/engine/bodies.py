@@ -141,8 +141,8 @@ class Bodies(ModelBuffers):
     ) -> int:
         """Add a wall segment [m] moving at (vx, vy) [m/s]; returns its id (stable)."""
         w = self.state.add_wall(x0, y0, x1, y1, vx, vy)
-        self._wall_ref["xref"] = np.append(self._wall_ref["xref"], np.inf)
-        self._wall_ref["yref"] = np.append(self._wall_ref["yref"], np.inf)
+        for k, v in self._wall_ref.items():
+            self._wall_ref[k] = np.append(v, np.inf if k in ("xref", "yref") else 0.0)
         return w
 
     def set_wall_velocity(self, wall: int, vx: float, vy: float) -> None:
@@ -218,16 +218,18 @@ class Bodies(ModelBuffers):
             raise RunError("scale_radii: clump members cannot be scaled")
         self.set_radii(s.radius * f)
 
-    def set_radii(self, radius: npt.ArrayLike) -> None:
-        """Set disc radii [m] (shape (n,)), updating mass and inertia; neighbours are rebuilt."""
+    def set_radii(self, radius: npt.ArrayLike, *, keep_mass: bool = False) -> None:
+        """Set disc radii [m] (shape (n,)), updating mass and inertia from the density (unless
+        ``keep_mass``: quasi-static genesis with scaled masses); neighbours are rebuilt."""
         s = self.state
         r = np.asarray(radius, dtype=np.float64)
         if r.shape != (s.n_discs,) or np.any(r <= 0):
             raise RunError("set_radii: radii must be positive, shape (n,)")
         s.radius[:] = r
-        m, inertia = disc_mass_inertia(s.radius, s.density)
-        s.mass[:] = m
-        s.inertia[:] = inertia
+        if not keep_mass:
+            m, inertia = disc_mass_inertia(s.radius, s.density)
+            s.mass[:] = m
+            s.inertia[:] = inertia
         self._disc_f["xref"][:] = np.inf
         self._status(self._rebuild())
         with self._threads():

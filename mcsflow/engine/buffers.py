@@ -29,6 +29,8 @@ I64 = npt.NDArray[np.int64]
 
 _PAIR_FIELDS = {"pi": np.int64, "pj": np.int64, "fx": np.float64, "fy": np.float64,
                 "ti": np.float64, "tj": np.float64, "in_idx": np.int64}  # fmt: skip
+WALL_SERVO_FIELDS = ("sv_target", "sv_gain", "sv_vmax", "sv_len", "sv_nx", "sv_ny")
+"""Per-wall servo parameters (``kernels.quasistatic``); a gain of 0 leaves the wall alone."""
 _WC_FIELDS = {"d": np.int64, "w": np.int64, "fx": np.float64, "fy": np.float64,
               "tq": np.float64}  # fmt: skip
 
@@ -77,6 +79,7 @@ class ModelBuffers:
         self._disc_f = {k: np.zeros(n) for k in ("fx", "fy", "tq")}
         self._disc_f["xref"] = np.full(n, np.inf)
         self._disc_f["yref"] = np.full(n, np.inf)
+        self._disc_f["dr"] = np.zeros(n)
         self._pairs: dict[str, np.ndarray] = {
             k: np.zeros(cap_p, dtype=dt) for k, dt in _PAIR_FIELDS.items()
         }
@@ -92,6 +95,7 @@ class ModelBuffers:
         self._wall_ref = {
             "xref": np.full(s.n_walls, np.inf),
             "yref": np.full(s.n_walls, np.inf),
+            **{k: np.zeros(s.n_walls) for k in WALL_SERVO_FIELDS},
         }
         self._bond_hist = {k: np.zeros((2, s.n_bonds)) for k in ("fn", "fs", "m")}
         for k in ("fn", "fs", "m"):
@@ -120,7 +124,7 @@ class ModelBuffers:
         f = self._disc_f
         D = L.Discs(
             s.x, s.y, s.theta, s.vx, s.vy, s.omega, s.radius, s.mass, s.inertia, s.material,
-            s.clump, f["fx"], f["fy"], f["tq"], f["xref"], f["yref"],
+            s.clump, f["fx"], f["fy"], f["tq"], f["xref"], f["yref"], f["dr"],
         )  # fmt: skip
         C = L.Clumps(
             s.clump_x, s.clump_y, s.clump_theta, s.clump_vx, s.clump_vy, s.clump_omega,
@@ -128,7 +132,7 @@ class ModelBuffers:
         )  # fmt: skip
         W = L.Walls(
             s.wall_x0, s.wall_y0, s.wall_x1, s.wall_y1, s.wall_vx, s.wall_vy, s.wall_active,
-            self._wall_ref["xref"], self._wall_ref["yref"],
+            *(self._wall_ref[k] for k in ("xref", "yref", *WALL_SERVO_FIELDS)),
         )  # fmt: skip
         p = self._pairs
         P = L.Pairs(

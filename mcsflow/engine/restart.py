@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from mcsflow.engine.buffers import WALL_SERVO_FIELDS
 from mcsflow.engine.events import EventOutput
 from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.state import DemState
@@ -57,8 +58,16 @@ class Restart(EventOutput):
         self._disc_f, self._pairs, self._wc = groups["disc"], groups["pairs"], groups["wc"]
         self._wall_ref, self._bond_hist, self._bond_out = groups["wall"], groups["bh"], groups["bo"]
         self._taps = groups["taps"]
-        self._iv = np.array(d["engine.iv"], dtype=np.int64)
-        self._fp = np.array(d["engine.fp"], dtype=np.float64)
+        # checkpoints written before the quasi-static controls: pad with their defaults
+        n, nw = self.state.n_discs, self.state.n_walls
+        self._disc_f.setdefault("dr", np.zeros(n))
+        for k in WALL_SERVO_FIELDS:
+            self._wall_ref.setdefault(k, np.zeros(nw))
+        self._iv = np.zeros(L.IV_SIZE, dtype=np.int64)
+        self._fp = np.zeros(L.FP_SIZE, dtype=np.float64)
+        iv, fp = np.asarray(d["engine.iv"]), np.asarray(d["engine.fp"])
+        self._iv[: iv.shape[0]] = iv
+        self._fp[: fp.shape[0]] = fp
         self._tap_rows_out = int(d["engine.out"][0])
         self._bond_adj()
 

@@ -4,7 +4,9 @@
 :class:`~mcsflow.engine.buffers.ModelBuffers` (arrays, bundles, neighbour rebuilds),
 :class:`~mcsflow.engine.bodies.Bodies` (bonds, walls, radii),
 :class:`~mcsflow.engine.diagnostics.Diagnostics` (energies, unbalanced force, critical step,
-contacts), :class:`~mcsflow.engine.events.EventOutput` (crack and AE-tap rows) and
+contacts), :class:`~mcsflow.engine.quasistatic.QuasiStatic` (genesis controls: friction
+override, scaled masses, radius growth, wall servo, balance and cell stress),
+:class:`~mcsflow.engine.events.EventOutput` (crack and AE-tap rows) and
 :class:`~mcsflow.engine.restart.Restart` (state save and restore). This module holds the
 constructor, the time step and ``run``.
 
@@ -25,6 +27,7 @@ from mcsflow.engine.diagnostics import Diagnostics
 from mcsflow.engine.events import CRACK_COLUMNS, TAP_COLUMNS, EventOutput
 from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.kernels.step import compute_forces, run_block
+from mcsflow.engine.quasistatic import QuasiStatic
 from mcsflow.engine.restart import Restart
 from mcsflow.engine.state import DemState
 from mcsflow.errors import RunError
@@ -33,7 +36,7 @@ from mcsflow.materials import MaterialTable
 __all__ = ["CRACK_COLUMNS", "TAP_COLUMNS", "THICKNESS_M", "Simulation", "pairs_within"]
 
 
-class Simulation(Restart, Diagnostics, Bodies, EventOutput):
+class Simulation(Restart, Diagnostics, QuasiStatic, Bodies, EventOutput):
     """A running 2-D bonded DEM model (discs, clumps, walls, parallel bonds, AE taps).
 
     Parameters

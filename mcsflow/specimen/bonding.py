@@ -19,7 +19,6 @@ import numpy as np
 import numpy.typing as npt
 
 from mcsflow.materials import MaterialTable
-from mcsflow.specimen import relax
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
@@ -50,20 +49,16 @@ class Bonds:
 def bond_pairs(x: F64, y: F64, r: F64, clump: I64, gap_ratio: float) -> tuple[I64, I64, F64]:
     """Disc pairs (i < j, sorted) with gap < gap_ratio · min(R_i, R_j), not in one clump.
 
-    Cell list, O(n). Returns (i, j, gap [m]).
+    The engine's pair search (:func:`mcsflow.engine.pairs_within`, cell list, O(n)) with the
+    looser cutoff gap < gap_ratio · max(R_i, R_j) ≤ gap_ratio · (R_i + R_j), then the exact
+    test. Returns (i, j, gap [m]).
     """
-    n = x.size
-    if n == 0:
+    from mcsflow.engine import pairs_within
+
+    if x.size == 0:
         e = np.zeros(0, np.int64)
         return e, e.copy(), np.zeros(0)
-    skin = gap_ratio * float(r.max()) + 1e-12
-    pad = 2.0 * float(r.max()) + skin
-    ptr, idx = relax.neighbour_list(
-        x, y, r, clump, skin, x.min() - pad, y.min() - pad, x.max() + pad, y.max() + pad
-    )
-    ii = np.repeat(np.arange(n, dtype=np.int64), np.diff(ptr))
-    keep = idx > ii
-    ii, jj = ii[keep], idx[keep]
+    ii, jj = pairs_within(x, y, r, 0.0, gap_ratio, clump)
     gap = np.hypot(x[jj] - x[ii], y[jj] - y[ii]) - r[ii] - r[jj]
     ok = gap < gap_ratio * np.minimum(r[ii], r[jj])
     return ii[ok], jj[ok], gap[ok]

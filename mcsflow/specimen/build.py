@@ -318,18 +318,16 @@ def build_specimen(
     sx, sy, r_sand = sx[order], sy[order], r_sand[order]
     timings["placement"] = time.perf_counter() - t
 
-    # packing on the genesis DEM
+    # packing (stages 1-3) on the engine, frictionless
     t = time.perf_counter()
-    emod = np.array([table[k].emod for k in bonding.CLASS_KEYS])
     packer = packing.GenesisPacker(
         sx, sy, r_sand * f, study.sand.density, cs.seed_x, cs.seed_y, r_seed,
-        cs.seed_crystal, cal.density, width, height, emod, table["wall"].emod,
-        packing_params(study),
+        cs.seed_crystal, cal.density, width, height, table, packing_params(study),
+        threads=study.engine.threads,
     )  # fmt: skip
     if pack:
         res = packing.pack(packer, r_sand)
     else:
-        packer.r[: packer.n_free] = r_sand * f
         res = packing.PackingResult(
             x=packer.x.copy(), y=packer.y.copy(), radius=packer.r.copy(),
             walls=packer.walls.copy(), contacts=packer.ncont.copy(), stats={"packed": False},
@@ -340,7 +338,8 @@ def build_specimen(
     material = np.concatenate([np.zeros(ns, np.int8), np.ones(cs.seed_x.size, np.int8)])
     clump = np.concatenate([np.full(ns, -1, np.int64), cs.seed_crystal])
     # clump poses after packing: centre and rotation since generation
-    cxn, cyn, th = packer.cx.copy(), packer.cy.copy(), packer.cth.copy()
+    pst = packer.state
+    cxn, cyn, th = pst.clump_x.copy(), pst.clump_y.copy(), pst.clump_theta.copy()
 
     # stage 4: frictional relaxation on the engine, walls fixed
     if pack:
@@ -436,8 +435,8 @@ def build_specimen(
         "timings": timings,
         "seconds": seconds,
         "genesis_engine": (
-            "builtin frictionless genesis DEM (mcsflow.specimen.relax), then frictional "
-            "relaxation on mcsflow.engine (mcsflow.specimen.settle)"
+            "mcsflow.engine: frictionless stages 1-3 (mcsflow.specimen.packing), then "
+            "frictional relaxation (mcsflow.specimen.settle)"
         ),
     }
     return Specimen(

@@ -1,7 +1,9 @@
 """Dense packing in the vessel (Potyondy & Cundall genesis, steps 1-3 and the final relaxation).
 
-Stages 1-3 on the built-in genesis DEM (:mod:`mcsflow.specimen.relax`; frictionless walls and
-discs, rigid crystals, local damping), stage 4 on the engine:
+Every stage runs on the engine (:class:`mcsflow.engine.Simulation`). Stages 1-3 with its
+quasi-static controls (:mod:`mcsflow.engine.quasistatic`): frictionless walls and discs
+(``set_friction(0)``), scaled sand masses, rigid crystals (engine clumps), local damping, radius
+growth and the wall servo inside the compiled step loop; stage 4 with friction:
 
 1. **radius growth**: sand discs placed at reduced radii f·R grow linearly to R over
    ``growth_steps`` steps with the walls fixed at the vessel, so the porosity reaches the target
@@ -33,9 +35,9 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from numba import njit
 
-from mcsflow.specimen import relax
+from mcsflow.materials import MaterialTable
+from mcsflow.specimen.settle import add_vessel_walls, vessel_box
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
@@ -79,29 +81,29 @@ class PackingResult:
     stats: dict[str, Any] = field(default_factory=dict)
 
 
-@njit(cache=True)
-def _floater_growth(
-    cand: I64, x: F64, y: F64, r: F64, ptr: I64, idx: I64, k_need: int, max_growth: float, out: F64
-) -> int:
-    """Radius increase [m] that makes each candidate touch its ``k_need``-th nearest neighbour
-    surface (0 where more than ``max_growth`` × r would be needed); returns how many grow."""
-    grown = 0
-    for q in range(cand.size):
-        i = cand[q]
-        m = ptr[i + 1] - ptr[i]
-        out[q] = 0.0
-        if m < k_need:
-            continue
-        gaps = np.empty(m)
-        for t in range(m):
-            j = idx[ptr[i] + t]
-            gaps[t] = math.sqrt((x[j] - x[i]) ** 2 + (y[j] - y[i]) ** 2) - r[i] - r[j]
-        gaps.sort()
-        need = gaps[k_need - 1] + 1e-6 * r[i]
-        if 0.0 < need <= max_growth * r[i]:
-            out[q] = need
-            grown += 1
-    return grown
+def floater_growth(
+    cand: I64, i: I64, j: I64, gap: F64, r: F64, k_need: int, max_growth: float
+) -> F64:
+    """Radius increase [m] that makes each candidate disc touch its ``k_need``-th nearest
+    neighbour surface, 0 where more than ``max_growth`` × its radius would be needed.
+
+    (i, j, gap): the disc pairs of the engine's pair search with their surface gaps [m]; every
+    pair with gap < ``max_growth`` · r must be among them."""
+    disc = np.concatenate([i, j])
+    g = np.concatenate([gap, gap])
+    mine = np.zeros(r.size, dtype=bool)
+    mine[cand] = True
+    keep = mine[disc]
+    disc, g = disc[keep], g[keep]
+    order = np.lexsort((g, disc))
+    disc, g = disc[order], g[order]
+    first = np.searchsorted(disc, cand)
+    have = np.searchsorted(disc, cand, side="right") - first
+    out = np.zeros(cand.size)
+    ok = have >= k_need
+    need = g[first[ok] + k_need - 1] + 1e-6 * r[cand[ok]]
+    out[ok] = np.where((need > 0.0) & (need <= max_growth * r[cand[ok]]), need, 0.0)
+    return out
 
 
 def _smooth(a: F64) -> F64:
@@ -129,7 +131,9 @@ def _bilinear(a: F64, x: F64, y: F64, x0: float, y0: float, cw: float, ch: float
 
 
 class GenesisPacker:
-    """State of the genesis DEM: ``n_free`` sand discs first, then the crystal seeds."""
+    """Genesis on the engine: ``n_free`` sand discs first, then the crystal seeds (rigid clumps
+    of the engine), four vessel walls; contacts frictionless (:meth:`Simulation.set_friction`),
+    sand masses scaled (:meth:`Simulation.set_masses`). ``sim`` is the running model."""
 
     def __init__(
         self,
@@ -144,150 +148,140 @@ class GenesisPacker:
         calcite_density: float,
         width: float,
         height: float,
-        emod: F64,
-        e_wall: float,
+        table: MaterialTable,
         params: PackingParams,
+        threads: int = 0,
     ) -> None:
+        from mcsflow.engine import DemState, Simulation
+
         ns, nq = sand_x.size, seed_x.size
         self.p = params
         self.n_free = ns
-        self.x = np.concatenate([sand_x, seed_x]).astype(np.float64)
-        self.y = np.concatenate([sand_y, seed_y]).astype(np.float64)
-        self.r = np.concatenate([sand_r0, np.full(nq, seed_r)]).astype(np.float64)
-        self.mat = np.concatenate([np.zeros(ns, np.int64), np.ones(nq, np.int64)])
-        self.clump = np.concatenate([np.full(ns, -1, np.int64), seed_crystal.astype(np.int64)])
-        n = ns + nq
-        self.vx, self.vy = np.zeros(n), np.zeros(n)
-        self.fx, self.fy = np.zeros(n), np.zeros(n)
-        self.ncont = np.zeros(n, np.int64)
-        self.emod = np.ascontiguousarray(emod, dtype=np.float64)
-        self.e_wall = float(e_wall)
-        self.walls = np.array([0.0, width, 0.0, height])
-        # clumps (seeds are grouped by crystal already)
-        nc = int(seed_crystal.max()) + 1 if nq else 0
-        counts = np.bincount(seed_crystal, minlength=nc) if nq else np.zeros(0, np.int64)
-        self.cptr = np.zeros(nc + 1, np.int64)
-        np.cumsum(counts, out=self.cptr[1:])
-        order = np.argsort(seed_crystal, kind="stable") if nq else np.zeros(0, np.int64)
-        self.cmem = (ns + order).astype(np.int64)
-        m_seed = calcite_density * math.pi * seed_r**2
-        self.cmass = counts * m_seed
-        sx, sy = self.x[self.cmem], self.y[self.cmem]
-        cid = seed_crystal[order]
-        self.cx = np.bincount(cid, sx, minlength=nc) / np.maximum(counts, 1)
-        self.cy = np.bincount(cid, sy, minlength=nc) / np.maximum(counts, 1)
-        self.cdx = sx - self.cx[cid]
-        self.cdy = sy - self.cy[cid]
-        self.cinertia = np.bincount(
-            cid, m_seed * (0.5 * seed_r**2 + self.cdx**2 + self.cdy**2), minlength=nc
-        ).astype(np.float64)
-        self.cth = np.zeros(nc)
-        self.cvx, self.cvy, self.com = np.zeros(nc), np.zeros(nc), np.zeros(nc)
-        self.cfx, self.cfy, self.ctq = np.zeros(nc), np.zeros(nc), np.zeros(nc)
-        # genesis masses (density scaling, see relax module)
+        x = np.concatenate([sand_x, seed_x]).astype(np.float64)
+        y = np.concatenate([sand_y, seed_y]).astype(np.float64)
+        r = np.concatenate([sand_r0, np.full(nq, seed_r)]).astype(np.float64)
+        mat = np.concatenate([np.zeros(ns, np.int64), np.ones(nq, np.int64)])
+        clump = np.concatenate([np.full(ns, -1, np.int64), seed_crystal.astype(np.int64)])
+        rho = np.where(mat == 0, sand_density, calcite_density).astype(np.float64)
+        st = DemState.from_arrays(x, y, r, rho, mat, clump)
+        add_vessel_walls(st, 0.0, width, 0.0, height)
         self.sand_density = sand_density
         self.r_med = float(np.median(sand_r0)) if ns else seed_r
+        self.sim = Simulation(
+            st, table, damping=params.damping, threads=threads, taps=False, skin=self.skin
+        )
+        self.sim.set_friction(0.0)
+        self.state = st
         self.set_masses()
-        self.dr = np.zeros(n)
-        self.grow_left = np.zeros(1, np.int64)
-        self.servo = np.zeros(4)
-        self.wload = np.zeros(8)
-        self.steps = 0
-        self.rebuilds = 0
-        e_max = float(max(self.emod.max(), 2.0 * self.e_wall))
-        self.dt = params.timestep_factor * math.sqrt(self.m_ref / e_max)
-        self.rebuild()
+        emod = table.column("emod")
+        e_max = float(max(emod[:3].max(), 2.0 * emod[3]))
+        self.sim.dt = params.timestep_factor * math.sqrt(self.m_ref / e_max)
+        self.ncont = np.zeros(x.size, np.int64)
+        self.servo = False
 
     # ------------------------------------------------------------------ helpers
+    @property
+    def x(self) -> F64:
+        """Disc x [m] (the engine's array)."""
+        return self.state.x
+
+    @property
+    def y(self) -> F64:
+        """Disc y [m] (the engine's array)."""
+        return self.state.y
+
+    @property
+    def r(self) -> F64:
+        """Disc radii [m] (the engine's array)."""
+        return self.state.radius
+
+    @property
+    def walls(self) -> F64:
+        """(x_left, x_right, y_bottom, y_top) [m] of the vessel walls."""
+        return np.array(vessel_box(self.sim))
+
+    @property
+    def dt(self) -> float:
+        """Time step [s]."""
+        return self.sim.dt
+
+    @property
+    def steps(self) -> int:
+        """Steps cycled so far."""
+        return self.sim.step
+
+    @property
+    def rebuilds(self) -> int:
+        """Neighbour-list rebuilds so far."""
+        return self.sim.n_rebuilds
+
     def set_masses(self) -> None:
-        """Genesis masses of the free discs: max(ρ π r², m_ref), m_ref at the median radius.
+        """Genesis masses of the free discs: max(ρ π r², m_ref), m_ref at the median radius
+        of the placement (density scaling; clumps keep their real mass and inertia).
 
         (Masses ∝ r, which give every disc about the same critical step, relax ~2× faster at a
         fixed stress but let the frictionless packing compact further in the same step budget:
         interior porosity 0.128 instead of 0.133 at scale 0.1; see docs/specimen.md.)"""
         self.m_ref = self.sand_density * math.pi * self.r_med**2
-        real = self.sand_density * math.pi * self.r[: self.n_free] ** 2
-        self.mass = np.maximum(real, self.m_ref)
+        m = self.sand_density * math.pi * self.r**2
+        m[: self.n_free] = np.maximum(m[: self.n_free], self.m_ref)
+        self.sim.set_masses(m)
 
     @property
     def skin(self) -> float:
         """Verlet skin [m]."""
         return self.p.skin_ratio * self.r_med
 
-    def rebuild(self) -> None:
-        """Rebuild the neighbour list and the wall candidate list."""
-        s = self.skin
-        pad = 4.0 * s
-        w = self.walls
-        self.ptr, self.idx = relax.neighbour_list(
-            self.x, self.y, self.r, self.clump, s, w[0] - pad, w[2] - pad, w[1] + pad, w[3] + pad
-        )
-        near = (
-            (self.x - self.r < w[0] + s)
-            | (self.x + self.r > w[1] - s)
-            | (self.y - self.r < w[2] + s)
-            | (self.y + self.r > w[3] - s)
-        )
-        self.wcand = np.flatnonzero(near).astype(np.int64)
-        self.x_ref, self.y_ref, self.r_ref = self.x.copy(), self.y.copy(), self.r.copy()
-        self.walls_ref = self.walls.copy()
-        self.rebuilds += 1
+    def set_radii(self, r: F64) -> None:
+        """New disc radii [m] (masses kept); the engine rebuilds its neighbour list."""
+        self.sim.set_radii(r, keep_mass=True)
 
     def run(self, nsteps: int) -> None:
-        """Advance ``nsteps`` steps (rebuilding the neighbour list as needed)."""
-        left = nsteps
-        while left > 0:
-            status, done = relax.run_block(
-                left, self.n_free, self.x, self.y, self.r, self.dr, self.grow_left,
-                self.vx, self.vy, self.fx, self.fy, self.ncont, self.mass, self.mat,
-                self.emod, self.e_wall, self.ptr, self.idx, self.wcand, self.walls,
-                self.servo, self.wload, self.cptr, self.cmem, self.cx, self.cy, self.cth,
-                self.cvx, self.cvy, self.com, self.cmass, self.cinertia, self.cdx, self.cdy,
-                self.cfx, self.cfy, self.ctq, self.p.damping, self.dt,
-                self.x_ref, self.y_ref, self.r_ref, self.walls_ref, self.skin,
-            )  # fmt: skip
-            left -= done
-            self.steps += done
-            if status == relax.STATUS_REBUILD:
-                self.rebuild()
+        """Advance ``nsteps`` steps on the engine."""
+        self.sim.run(nsteps)
 
     def measures(self) -> dict[str, float]:
-        """KE ratio, unbalanced-force ratio, wall stresses [Pa] and porosity of the state."""
-        ke, se, unb, fmean, nct = relax.energies(
-            self.n_free, self.x, self.y, self.r, self.vx, self.vy, self.fx, self.fy,
-            self.mass, self.mat, self.emod, self.ptr, self.idx, self.cvx, self.cvy,
-            self.com, self.cmass, self.cinertia, self.cfx, self.cfy,
-        )  # fmt: skip
-        w = self.walls
-        lx, ly = w[1] - w[0], w[3] - w[2]
-        relax.wall_loads(self.x, self.y, self.r, self.wcand, w, self.e_wall, self.wload)
-        sx = 0.5 * (self.wload[0] + self.wload[1]) / ly
-        sy = 0.5 * (self.wload[2] + self.wload[3]) / lx
+        """KE ratio, unbalanced-force ratio, wall stresses [Pa] and porosity of the state.
+
+        KE ratio: kinetic energy of the free discs and clumps / elastic energy of the disc-disc
+        contacts; unbalanced ratio: mean |F| over free discs and clumps / mean disc-disc contact
+        force (:meth:`Simulation.balance`). Refreshes ``ncont``."""
+        b, self.ncont = self.sim.balance()
+        return self._measures(b)
+
+    def _measures(self, b: dict[str, float]) -> dict[str, float]:
+        xl, xr, yb, yt = vessel_box(self.sim)
+        lx, ly = xr - xl, yt - yb
+        s = self.sim.wall_stress(np.array([ly, ly, lx, lx]))
+        se, fm = b["strain_energy"], b["contact_force"]
         return {
-            "ke_ratio": ke / se if se > 0 else math.inf,
-            "unbalanced_ratio": unb / fmean if fmean > 0 else math.inf,
-            "stress_x": float(sx),
-            "stress_y": float(sy),
+            "ke_ratio": b["kinetic_energy"] / se if se > 0 else math.inf,
+            "unbalanced_ratio": b["unbalanced_force"] / fm if fm > 0 else math.inf,
+            "stress_x": float(0.5 * (s[0] + s[1])),
+            "stress_y": float(0.5 * (s[2] + s[3])),
             "porosity": self.porosity(),
-            "contacts": float(nct),
+            "contacts": float(b["disc_contacts"]),
         }
 
     def contact_pressure(self, frac: float = 1.0) -> tuple[float, float]:
         """(mean pressure of the disc-disc contact forces [Pa], mean relative overlap [1]) in the
-        centred window of ``frac`` × the box sides (:func:`relax.pair_stress`)."""
-        w = self.walls
-        cx, cy = 0.5 * (w[0] + w[1]), 0.5 * (w[2] + w[3])
-        hx, hy = 0.5 * frac * (w[1] - w[0]), 0.5 * frac * (w[3] - w[2])
-        win = np.array([cx - hx, cx + hx, cy - hy, cy + hy])
-        fd, eps, n = relax.pair_stress(
-            self.x, self.y, self.r, self.mat, self.emod, self.ptr, self.idx, win
-        )
-        return fd / (8.0 * hx * hy), eps / max(n, 1)
+        centred window of ``frac`` × the box sides (:meth:`Simulation.cell_stress`, one cell)."""
+        xl, xr, yb, yt = vessel_box(self.sim)
+        cx, cy = 0.5 * (xl + xr), 0.5 * (yb + yt)
+        hx, hy = 0.5 * frac * (xr - xl), 0.5 * frac * (yt - yb)
+        fd, eps, n = self.sim.cell_stress(cx - hx, cy - hy, 2.0 * hx, 2.0 * hy, 1, 1)
+        return float(fd[0, 0]) / (8.0 * hx * hy), float(eps[0, 0]) / max(float(n[0, 0]), 1.0)
 
     def porosity(self) -> float:
         """1 − (Σ π r² of all discs) / (current wall box area) [1] (PFC convention)."""
-        w = self.walls
-        return float(1.0 - math.pi * np.sum(self.r**2) / ((w[1] - w[0]) * (w[3] - w[2])))
+        xl, xr, yb, yt = vessel_box(self.sim)
+        return float(1.0 - math.pi * np.sum(self.r**2) / ((xr - xl) * (yt - yb)))
+
+    def check(self) -> dict[str, float]:
+        """Stop the rattlers (:meth:`stop_rattlers`), then :meth:`measures` of the state."""
+        b, self.ncont = self.sim.balance()
+        b["kinetic_energy"] -= self._stop_idle()
+        return self._measures(b)
 
     def cycle_until(self, max_steps: int, *, stress: bool, ke_only: bool = False) -> int:
         """Cycle in chunks of ``check_every`` until the limits hold; returns steps used."""
@@ -295,10 +289,11 @@ class GenesisPacker:
         p = self.p
         while used < max_steps:
             chunk = min(p.check_every, max_steps - used)
+            if self.servo:
+                self._servo_lengths()
             self.run(chunk)
             used += chunk
-            self.stop_rattlers()
-            m = self.measures()
+            m = self.check()
             ok = m["ke_ratio"] < p.ke_ratio
             if not ke_only:
                 ok = ok and m["unbalanced_ratio"] < p.unbalanced_ratio
@@ -311,32 +306,40 @@ class GenesisPacker:
                 break
         return used
 
+    def _stop_idle(self) -> float:
+        """Zero the velocity of free discs with ``ncont`` 0; returns the kinetic energy removed."""
+        st = self.state
+        idle = np.flatnonzero(self.ncont[: self.n_free] == 0)
+        ke = 0.5 * float(np.sum(st.mass[idle] * (st.vx[idle] ** 2 + st.vy[idle] ** 2)))
+        ke += 0.5 * float(np.sum(st.inertia[idle] * st.omega[idle] ** 2))
+        st.vx[idle] = 0.0
+        st.vy[idle] = 0.0
+        st.omega[idle] = 0.0
+        return ke
+
     def stop_rattlers(self) -> int:
         """Zero the velocity of free discs without any contact; returns how many.
 
         Local damping acts on the unbalanced force only, so a disc flying free in its cage keeps
         its speed for ever; in a quasi-static genesis its kinetic energy is meaningless (PFC
         genesis scripts reset such velocities the same way)."""
-        nf = self.n_free
-        w = self.walls
-        x, y, r = self.x[:nf], self.y[:nf], self.r[:nf]
-        touching_wall = (x - r < w[0]) | (x + r > w[1]) | (y - r < w[2]) | (y + r > w[3])
-        idle = np.flatnonzero((self.ncont[:nf] == 0) & ~touching_wall)
-        self.vx[idle] = 0.0
-        self.vy[idle] = 0.0
-        return int(idle.size)
+        _, self.ncont = self.sim.balance()
+        self._stop_idle()
+        return int(np.sum(self.ncont[: self.n_free] == 0))
 
     # ------------------------------------------------------------------ procedure
     def grow(self, r_final: F64) -> None:
-        """Stage 1: grow the free discs linearly to ``r_final`` over ``growth_steps`` steps."""
+        """Stage 1: grow the free discs linearly to ``r_final`` over ``growth_steps`` steps
+        (inside the engine's step loop, :meth:`Simulation.grow_radii`)."""
         g = max(1, self.p.growth_steps)
-        self.dr[: self.n_free] = (r_final - self.r[: self.n_free]) / g
-        self.grow_left[0] = g
+        dr = np.zeros(self.r.size)
+        dr[: self.n_free] = np.maximum(r_final - self.r[: self.n_free], 0.0) / g
+        self.sim.grow_radii(dr, g)
         self.run(g)
-        self.r[: self.n_free] = r_final  # remove round-off of the linear growth
-        self.dr[:] = 0.0
+        r = self.r.copy()
+        r[: self.n_free] = r_final  # remove round-off of the linear growth
+        self.set_radii(r)
         self.set_masses()
-        self.rebuild()
 
     def install_stress(self, max_steps: int, lead: int = 0) -> dict[str, float]:
         """Stage 2 (and after each floater round): local radius servo to σ0, walls fixed
@@ -365,9 +368,6 @@ class GenesisPacker:
         size = p.radius_servo_cell * 2.0 * self.r_med
         ncx, ncy = max(1, int(lx / size)), max(1, int(ly / size))
         cw, ch = lx / ncx, ly / ncy
-        fd = np.zeros((ncy, ncx))
-        ep = np.zeros((ncy, ncx))
-        cnt = np.zeros((ncy, ncx))
         used = 0
         if lead > 0:  # let concentrated overlaps (grown floaters) spread before measuring
             used = min(lead, max_steps)
@@ -376,10 +376,7 @@ class GenesisPacker:
         updates = 0
         spread = math.inf
         while used < max_steps:
-            relax.cell_stress(
-                self.x, self.y, self.r, self.mat, self.emod, self.ptr, self.idx,
-                w[0], w[2], cw, ch, fd, ep, cnt,
-            )  # fmt: skip
+            fd, ep, cnt = self.sim.cell_stress(w[0], w[2], cw, ch, ncx, ncy)
             pr = float(fd.sum() / (2.0 * lx * ly))
             pc = _smooth(fd) / (2.0 * cw * ch)
             spread = float(np.quantile(np.abs(pc - s0), 0.9) / s0)
@@ -393,8 +390,9 @@ class GenesisPacker:
             with np.errstate(divide="ignore", invalid="ignore"):
                 a = np.where(pc > 0.0, p.radius_servo_gain * eps_c * (1.0 - s0 / pc), -np.inf)
             a = np.clip(a, -p.radius_servo_gain * eps_bar, p.radius_servo_gain * eps_c)
-            self.r[:nf] *= 1.0 - _bilinear(a, self.x[:nf], self.y[:nf], w[0], w[2], cw, ch)
-            self.rebuild()
+            r = self.r.copy()
+            r[:nf] *= 1.0 - _bilinear(a, self.x[:nf], self.y[:nf], w[0], w[2], cw, ch)
+            self.set_radii(r)
             chunk = min(p.check_every, max_steps - used)
             self.run(chunk)
             used += chunk
@@ -414,27 +412,38 @@ class GenesisPacker:
         return m
 
     def servo_on(self) -> None:
-        """Switch the four-wall stress servo on at the isotropic stress."""
+        """Switch the four-wall stress servo on at the isotropic stress (inside the engine's
+        step loop, :meth:`Simulation.servo_walls`; a wall moves at most
+        ``servo_strain_per_step`` × the shorter box side per step)."""
+        self.servo = True
+        self._servo_lengths()
+
+    def _servo_lengths(self) -> None:
+        """(Re)arm the wall servo with the current box sides as the walls' lengths."""
         p = self.p
-        w = self.walls
-        side = min(w[1] - w[0], w[3] - w[2])
-        v_max = p.servo_strain_per_step * side / self.dt
-        self.servo[:] = (1.0, p.isotropic_stress, p.servo_gain, v_max)
+        xl, xr, yb, yt = vessel_box(self.sim)
+        lx, ly = xr - xl, yt - yb
+        v_max = p.servo_strain_per_step * min(lx, ly) / self.dt
+        self.sim.servo_walls(
+            [0, 1, 2, 3], p.isotropic_stress, p.servo_gain, v_max, lengths=[ly, ly, lx, lx]
+        )
 
     def fix_floaters(self) -> tuple[int, int]:
         """Stage 3 (one round): grow floaters; returns (floaters before, discs grown)."""
         nf = self.n_free
+        _, self.ncont = self.sim.balance()
         cand = np.flatnonzero(self.ncont[:nf] < self.p.min_contacts).astype(np.int64)
         if cand.size == 0:
             return 0, 0
-        out = np.zeros(cand.size)
-        grown = _floater_growth(
-            cand, self.x, self.y, self.r, self.ptr, self.idx,
-            self.p.min_contacts, self.p.floater_max_growth, out,
-        )  # fmt: skip
-        self.r[cand] += out
-        self.rebuild()
-        return int(cand.size), int(grown)
+        mg = self.p.floater_max_growth
+        i, j = self.sim.candidate_pairs(rel=mg)
+        r = self.r
+        gap = np.hypot(self.x[j] - self.x[i], self.y[j] - self.y[i]) - r[i] - r[j]
+        out = floater_growth(cand, i, j, gap, r, self.p.min_contacts, mg)
+        r_new = r.copy()
+        r_new[cand] += out
+        self.set_radii(r_new)
+        return int(cand.size), int(np.count_nonzero(out))
 
 
 def count_histogram(counts: I64, upto: int = 8) -> list[int]:

@@ -1,6 +1,6 @@
 """Final relaxation of the packed vessel with friction, on the engine (genesis stage 4).
 
-The frictionless genesis DEM (:mod:`mcsflow.specimen.relax`) compacts the packing to the servo
+The frictionless stages 1-3 (:mod:`mcsflow.specimen.packing`) compact the packing to the servo
 stress, but a frictionless packing at σ0 = 0.05 MPa has no static equilibrium near that state: it
 keeps creeping (docs/specimen.md, "Known limits"). This stage hands the packed discs and crystals
 to the bonded-DEM engine (:class:`mcsflow.engine.Simulation`; no bonds yet) with contact friction
@@ -34,7 +34,7 @@ grows 25 → 36 %, and the KE ratio stays at 4e-4; with the spin fixed the same 
 packing-only device, the run releases it (the specimen store keeps positions, not velocities).
 
 Quasi-static genesis does not depend on inertia, so the free discs get the mass of a disc of the
-median radius where they are lighter (density scaling, as in the genesis DEM; the engine step is
+median radius where they are lighter (density scaling, as in stages 1-3; the engine step is
 ``safety`` × its critical step for those masses). Local damping ``damping`` on every degree of
 freedom. Free discs without any contact (rattlers in their cages) have their velocities zeroed at
 every check: local damping acts on the unbalanced force only and cannot slow a force-free disc.
@@ -119,7 +119,19 @@ def scaled_density(radius: F64, density: F64, free: npt.NDArray[np.bool_]) -> F6
     return density * factor
 
 
-def _box(sim: Any) -> tuple[float, float, float, float]:
+def add_vessel_walls(st: Any, xl: float, xr: float, yb: float, yt: float) -> None:
+    """The four vessel walls (ids 0-3: left, right, bottom, top) of the box [xl, xr] × [yb, yt]
+    [m] on a :class:`~mcsflow.engine.DemState`. The segments overshoot the corners by 10 % of
+    the shorter side (no leak at a corner) and run clockwise, so the discs lie to the right of
+    each (the engine servo's default normal)."""
+    ext = 0.1 * min(xr - xl, yt - yb)
+    st.add_wall(xl, yb - ext, xl, yt + ext)
+    st.add_wall(xr, yt + ext, xr, yb - ext)
+    st.add_wall(xr + ext, yb, xl - ext, yb)
+    st.add_wall(xl - ext, yt, xr + ext, yt)
+
+
+def vessel_box(sim: Any) -> tuple[float, float, float, float]:
     """(x_left, x_right, y_bottom, y_top) [m] of the four vessel walls (ids 0-3)."""
     pos = sim.wall_positions()
     return float(pos[0, 0]), float(pos[1, 0]), float(pos[2, 1]), float(pos[3, 1])
@@ -127,7 +139,7 @@ def _box(sim: Any) -> tuple[float, float, float, float]:
 
 def _pair_stresses(sim: Any) -> tuple[float, float]:
     """Mean normal stress [Pa] of the left/right and of the bottom/top walls (compression +)."""
-    xl, xr, yb, yt = _box(sim)
+    xl, xr, yb, yt = vessel_box(sim)
     s = sim.wall_stress(np.array([yt - yb, yt - yb, xr - xl, xr - xl]))
     return float(0.5 * (s[0] + s[1])), float(0.5 * (s[2] + s[3]))
 
@@ -158,7 +170,7 @@ def contact_pressure(sim: Any, c: dict[str, np.ndarray] | None = None) -> float:
     disc = c["j"] >= 0
     i, j = c["i"][disc], c["j"][disc]
     work = c["fx"][disc] * (st.x[i] - st.x[j]) + c["fy"][disc] * (st.y[i] - st.y[j])
-    xl, xr, yb, yt = _box(sim)
+    xl, xr, yb, yt = vessel_box(sim)
     return float(np.sum(work) / (2.0 * (xr - xl) * (yt - yb)))
 
 
@@ -177,7 +189,7 @@ def _measure(sim: Any, c: dict[str, np.ndarray]) -> dict[str, float]:
 def _servo(sim: Any, params: SettleParams, eps: float, filt: F64) -> None:
     """Set the wall velocities of the stress servo (see the module docstring); ``filt`` (2,) the
     low-passed pair stresses [Pa], updated in place."""
-    xl, xr, yb, yt = _box(sim)
+    xl, xr, yb, yt = vessel_box(sim)
     filt += params.servo_filter * (np.array(_pair_stresses(sim)) - filt)
     sx, sy = float(filt[0]), float(filt[1])
     s0 = params.stress
@@ -226,12 +238,7 @@ def settle(
     )
     if params.fix_spin:
         st.inertia[free] = LOCKED_INERTIA
-    xl, xr, yb, yt = (float(v) for v in walls)
-    ext = 0.1 * min(xr - xl, yt - yb)  # segments overshoot the corners (no leak at a corner)
-    st.add_wall(xl, yb - ext, xl, yt + ext)
-    st.add_wall(xr, yt + ext, xr, yb - ext)
-    st.add_wall(xr + ext, yb, xl - ext, yb)
-    st.add_wall(xl - ext, yt, xr + ext, yt)
+    add_vessel_walls(st, *(float(v) for v in walls))
     r_med = float(np.median(radius[free])) if np.any(free) else float(np.median(radius))
     sim = Simulation(
         st,
@@ -295,7 +302,7 @@ def settle(
         x=st.x.copy(),
         y=st.y.copy(),
         radius=st.radius.copy(),
-        walls=np.array(_box(sim)),
+        walls=np.array(vessel_box(sim)),
         clump_x=st.clump_x.copy(),
         clump_y=st.clump_y.copy(),
         clump_rotation=st.clump_theta.copy(),

@@ -12,7 +12,6 @@ from mcsflow.specimen.packing import GenesisPacker, PackingParams
 from mcsflow.specimen.placement import place_discs
 from mcsflow.specimen.settle import SettleParams, genesis_table, scaled_density, settle
 
-E = np.array([1.5e9, 0.85e9, 1.25e9])
 SIGMA0 = 5e4
 
 
@@ -46,7 +45,7 @@ def servoed() -> GenesisPacker:
     x, y = place_discs(0.7 * r, none, none, none, w, h, rng)
     p = PackingParams(growth_steps=1000, isotropic_stress=SIGMA0, stress_tolerance=0.2)
     pk = GenesisPacker(x, y, 0.7 * r, 2650.0, none, none, 1e-5, np.zeros(0, np.int64),
-                       2710.0, w, h, E, 1.5e9, p)  # fmt: skip
+                       2710.0, w, h, load_table(), p, threads=1)  # fmt: skip
     pk.grow(r)
     pk.servo_on()
     pk.cycle_until(20000, stress=True, ke_only=True)

@@ -23,7 +23,9 @@ IV_PARITY = 12  # row of the double-buffered history holding the current values
 IV_NEED = 13  # capacity asked for by a NEED_* status
 IV_TAPS_ON = 14  # 1: record AE taps
 IV_WMAX = 15  # W_max [steps]
-IV_SIZE = 16
+IV_GROW_LEFT = 16  # steps of radius growth left (D.dr per step; kernels/quasistatic.py)
+IV_SERVO = 17  # 1: the wall stress servo runs after each force pass (W.sv_*)
+IV_SIZE = 18
 
 # float64 parameters `fp`
 FP_DT = 0
@@ -32,7 +34,9 @@ FP_SKIN = 2
 FP_GX = 3
 FP_GY = 4
 FP_VMAX = 5
-FP_SIZE = 6
+FP_DRMAX = 6  # largest radius increment per step of the growth [m]
+FP_GROWN = 7  # radius growth since the last neighbour rebuild [m]
+FP_SIZE = 8
 
 # status codes
 ST_OK = 0
@@ -44,9 +48,11 @@ ST_RUNAWAY = 5  # NaN or velocity above vmax: iv[IV_BAD_DISC], iv[IV_BAD_STEP]
 
 NCHUNK = 64  # fixed work split (independent of the thread count: determinism)
 
-Discs = namedtuple("Discs", "x y th vx vy om r m inertia mat clump fx fy tq xref yref")
+Discs = namedtuple("Discs", "x y th vx vy om r m inertia mat clump fx fy tq xref yref dr")
 Clumps = namedtuple("Clumps", "x y th vx vy om m inertia ptr mem dx dy")
-Walls = namedtuple("Walls", "x0 y0 x1 y1 vx vy active xref yref")
+Walls = namedtuple(
+    "Walls", "x0 y0 x1 y1 vx vy active xref yref sv_target sv_gain sv_vmax sv_len sv_nx sv_ny"
+)
 Pairs = namedtuple("Pairs", "ptr pi pj fs fx fy ti tj in_ptr in_idx")
 WallC = namedtuple("WallC", "ptr d w fs fx fy tq")
 Bonds = namedtuple(

@@ -251,13 +251,18 @@ def _carry_history(P, old_ptr, old_j, old_fs, n, p):
 
 
 @njit(cache=True)
-def needs_rebuild(D, W, n, half_skin):
-    """True when a disc or a wall has moved more than half the skin since the last rebuild."""
+def needs_rebuild(D, W, n, half_skin, grown):
+    """True when a disc has moved more than half the skin less the radius growth ``grown`` [m]
+    since the last rebuild, or a wall more than half the skin."""
     h2 = half_skin * half_skin
+    lim = half_skin - grown
+    if lim <= 0.0:
+        return True
+    l2 = lim * lim
     for i in range(n):
         dx = D.x[i] - D.xref[i]
         dy = D.y[i] - D.yref[i]
-        if dx * dx + dy * dy > h2:
+        if dx * dx + dy * dy > l2:
             return True
     return walls_moved(W, h2)
 

@@ -3,13 +3,16 @@
 Order of work inside step s (PFC cycle: law of motion, then force-displacement):
 1. buffer high-water check (returns before any change), 2. per chunk of discs, the gather of
 the forces of step s − 1 and the motion of those discs, then clumps (local damping), walls
-translate, NaN/runaway check, 3. neighbour rebuild when a disc or wall moved more than half
-the skin, 4. linear contacts, wall contacts and parallel bonds in one parallel pass (history
-double-buffered), 5. cracks and AE tap entries (serial, rare), 6. AE tap rows,
-7. commit (flip the history row, step += 1).
+translate, radii grow (genesis only), NaN/runaway check, 3. neighbour rebuild when a disc or
+wall moved more than half the skin (disc displacement + radius growth), 4. linear contacts,
+wall contacts and parallel bonds in one parallel pass (history double-buffered), 5. cracks and
+AE tap entries (serial, rare), 6. AE tap rows, wall servo (genesis only), 7. commit (flip the
+history row, step += 1).
 A block can stop early with a status (see ``layout``); the Python layer answers and calls again,
 and the result is identical to an uninterrupted run (every piece of state lives in the arrays).
 """
+
+import math
 
 import numpy as np
 from numba import njit
@@ -18,6 +21,7 @@ from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.kernels.forces import force_pass, gather
 from mcsflow.engine.kernels.motion import first_bad, move_clumps, move_discs, move_walls
 from mcsflow.engine.kernels.neighbours import needs_rebuild, rebuild, walls_moved
+from mcsflow.engine.kernels.quasistatic import grow_radii, servo_walls
 from mcsflow.engine.kernels.taps import discover_taps, process_cracks, relink_taps, write_taps
 
 
@@ -52,6 +56,7 @@ def do_rebuild(D, W, P, WC, iv, fp):
     if need > 0:
         iv[L.IV_NEED] = need
         return L.ST_NEED_PAIRS if which == 1 else L.ST_NEED_WALLC
+    fp[L.FP_GROWN] = 0.0
     return L.ST_OK
 
 
@@ -74,6 +79,8 @@ def run_block(D, C, W, P, WC, B, T, K, iv, fp, nsteps):
     cap_a = T.a_crack.shape[0]
     cap_t = T.t_crack.shape[0]
     taps_on = iv[L.IV_TAPS_ON] == 1
+    sv_load = np.zeros(W.x0.shape[0], dtype=np.float64)
+    sv_count = np.zeros(W.x0.shape[0], dtype=np.float64)
     done = 0
     status = L.ST_OK
     while done < nsteps:
@@ -120,11 +127,19 @@ def run_block(D, C, W, P, WC, B, T, K, iv, fp, nsteps):
                 status = L.ST_RUNAWAY
                 break
             move_walls(W, dt)
+            if iv[L.IV_GROW_LEFT] > 0:
+                grow_radii(D, n)
+                iv[L.IV_GROW_LEFT] -= 1
+                fp[L.FP_GROWN] += fp[L.FP_DRMAX]
             iv[L.IV_PHASE] = 1
-            rebuild_due = dmax > h2 or walls_moved(W, h2)
+            grown = fp[L.FP_GROWN]
+            if grown > 0.0:
+                rebuild_due = math.sqrt(dmax) + grown > half_skin or walls_moved(W, h2)
+            else:
+                rebuild_due = dmax > h2 or walls_moved(W, h2)
         elif not rebuild_due:
             # resumed mid-step (phase 1): check the displacements again
-            rebuild_due = needs_rebuild(D, W, n, half_skin)
+            rebuild_due = needs_rebuild(D, W, n, half_skin, fp[L.FP_GROWN])
         if rebuild_due:
             status = do_rebuild(D, W, P, WC, iv, fp)
             if status != L.ST_OK:
@@ -148,6 +163,8 @@ def run_block(D, C, W, P, WC, B, T, K, iv, fp, nsteps):
                 break
         if taps_on:
             write_taps(D, W, P, WC, B, T, iv, step)
+        if iv[L.IV_SERVO] == 1:
+            servo_walls(W, WC, K, iv[L.IV_NWC], dt, sv_load, sv_count)
         iv[L.IV_PARITY] = 1 - p
         iv[L.IV_STEP] = step
         iv[L.IV_PHASE] = 0

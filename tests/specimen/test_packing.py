@@ -1,4 +1,4 @@
-"""Genesis DEM: contact law, wall loads, servo and relaxation on small analytic cases."""
+"""Genesis stages 1-3 on the engine: growth, servo, stress, floaters on small analytic cases."""
 
 from __future__ import annotations
 
@@ -7,39 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from mcsflow.specimen import relax
-from mcsflow.specimen.packing import GenesisPacker, PackingParams
+from mcsflow.materials import load_table
+from mcsflow.specimen.packing import GenesisPacker, PackingParams, floater_growth
 
-E = np.array([1.5e9, 0.85e9, 1.25e9])
-
-
-def _forces(x: np.ndarray, y: np.ndarray, r: np.ndarray, mat: np.ndarray, walls: np.ndarray):
-    n = x.size
-    ptr, idx = relax.neighbour_list(x, y, r, np.full(n, -1), 0.1 * r.min(), -1, -1, 1, 1)
-    fx, fy, nc = np.zeros(n), np.zeros(n), np.zeros(n, np.int64)
-    relax.disc_forces(x, y, r, mat, E, ptr, idx, walls, 1.5e9, fx, fy, nc)
-    return fx, fy, nc
-
-
-def test_pair_force_deformability_method() -> None:
-    r1, r2, ov = 1e-4, 2e-4, 1e-7
-    x = np.array([0.0, r1 + r2 - ov])
-    fx, fy, nc = _forces(x, np.zeros(2), np.array([r1, r2]), np.array([0, 1]),
-                         np.array([-1.0, 1.0, -1.0, 1.0]))  # fmt: skip
-    k = 2 * min(r1, r2) * E[1] / (r1 + r2)  # k_n = A E* / L, A = 2 min(R) t, L = R1 + R2
-    assert fx[1] == pytest.approx(k * ov, rel=1e-9)
-    assert fx[0] == pytest.approx(-k * ov, rel=1e-9)
-    assert fy == pytest.approx([0.0, 0.0]) and nc.tolist() == [1, 1]
-
-
-def test_wall_load_of_squeezed_disc() -> None:
-    r, d = 1e-4, 2e-7
-    walls = np.array([-r + d, r - d, -1.0, 1.0])
-    out = np.zeros(8)
-    relax.wall_loads(np.zeros(1), np.zeros(1), np.array([r]), np.array([0]), walls, 1.5e9, out)
-    assert out[0] == pytest.approx(2 * 1.5e9 * d)  # k = 2 t E* (disc-wall)
-    assert out[1] == pytest.approx(2 * 1.5e9 * d)
-    assert out[4:6].tolist() == [1.0, 1.0]
+E_WALL = 1.5e9  # Table 2 wall E* [Pa]: disc-wall k_n = 2 E*
 
 
 def _small_packer(
@@ -55,7 +26,7 @@ def _small_packer(
     none = np.zeros(0)
     x, y = place_discs(0.7 * r, none, none, none, w, h, rng)
     pk = GenesisPacker(x, y, 0.7 * r, 2650.0, none, none, 1e-5, np.zeros(0, np.int64),
-                       2710.0, w, h, E, 1.5e9, params)  # fmt: skip
+                       2710.0, w, h, load_table(), params, threads=1)  # fmt: skip
     return pk, r
 
 
@@ -80,32 +51,35 @@ def test_servo_installs_isotropic_stress() -> None:
     assert m["stress_y"] == pytest.approx(5e5, rel=0.05)
 
 
+def test_floater_growth_reaches_the_kth_neighbour() -> None:
+    # disc 0 with neighbours at gaps 1, 3, 5 µm (radius 100 µm): to touch its 3rd-nearest it
+    # grows 5 µm (+ 1e-6 r); with a 2 % limit it may not grow; with 4 neighbours needed neither
+    r = np.full(4, 1e-4)
+    i, j = np.array([0, 0, 0]), np.array([1, 2, 3])
+    gap = np.array([3e-6, 1e-6, 5e-6])
+    cand = np.array([0])
+    assert floater_growth(cand, i, j, gap, r, 3, 0.1)[0] == pytest.approx(5e-6 + 1e-10)
+    assert floater_growth(cand, i, j, gap, r, 3, 0.02)[0] == 0.0
+    assert floater_growth(cand, i, j, gap, r, 4, 0.1)[0] == 0.0
+    # disc 3 sees disc 0 from the j side only: its nearest neighbour is 5 µm away
+    assert floater_growth(np.array([3]), i, j, gap, r, 1, 0.1)[0] == pytest.approx(5e-6 + 1e-10)
+
+
 def test_wall_contacts_are_counted() -> None:
-    # a disc pressed against the left wall and touching one disc: two contacts
-    r = 1e-4
-    x = np.array([r - 1e-7, 3 * r - 2e-7])
-    _, _, nc = _forces(x, np.zeros(2), np.array([r, r]), np.array([0, 0]),
-                       np.array([0.0, 1.0, -1.0, 1.0]))  # fmt: skip
-    assert nc.tolist() == [2, 1]
-
-
-def test_pair_stress_of_one_contact() -> None:
-    r1, r2, ov = 1e-4, 2e-4, 1e-7
-    x, y = np.array([0.0, r1 + r2 - ov]), np.zeros(2)
-    r, mat = np.array([r1, r2]), np.array([0, 1])
-    ptr, idx = relax.neighbour_list(x, y, r, np.full(2, -1), 0.1 * r1, -1, -1, 1, 1)
-    k = 2 * min(r1, r2) * E[1] / (r1 + r2)
-    fd, eps, n = relax.pair_stress(x, y, r, mat, E, ptr, idx, np.array([-1.0, 1.0, -1.0, 1.0]))
-    assert fd == pytest.approx(k * ov * (r1 + r2 - ov), rel=1e-9)  # f · branch length
-    assert eps == pytest.approx(ov / (r1 + r2), rel=1e-9) and n == 1
-    # the pair belongs to the window holding its midpoint only
-    mid = 0.5 * (r1 + r2 - ov)
-    assert relax.pair_stress(x, y, r, mat, E, ptr, idx, np.array([mid + 1e-9, 1, -1, 1]))[2] == 0
+    # a disc pressed against the left wall and touching one disc: two contacts; the other disc
+    # touches it only
+    rr = 1e-4
+    x, y = np.array([rr - 1e-7, 3 * rr - 2e-7]), np.full(2, 1e-3)
+    none = np.zeros(0)
+    pk = GenesisPacker(x, y, np.full(2, rr), 2650.0, none, none, 1e-5, np.zeros(0, np.int64),
+                       2710.0, 2e-3, 2e-3, load_table(), PackingParams(), threads=1)  # fmt: skip
+    pk.measures()
+    assert pk.ncont.tolist() == [2, 1]
 
 
 def _wall_virial(pk: GenesisPacker) -> float:
     """Σ f · lever of the disc-wall contacts [N m] (lever: centre to wall)."""
-    w, kw, total = pk.walls, 2.0 * pk.e_wall, 0.0
+    w, kw, total = pk.walls, 2.0 * E_WALL, 0.0
     for ov in (w[0] - (pk.x - pk.r), pk.x + pk.r - w[1], w[2] - (pk.y - pk.r), pk.y + pk.r - w[3]):
         c = ov > 0
         total += float(np.sum(kw * ov[c] * (pk.r[c] - ov[c])))
@@ -131,15 +105,14 @@ def test_cell_stress_sums_to_the_box() -> None:
     pk, r = _small_packer(2, PackingParams(growth_steps=500), 0.88)
     pk.grow(r)
     w = pk.walls
-    fd, ep, cnt = np.zeros((3, 2)), np.zeros((3, 2)), np.zeros((3, 2))
     cw, ch = (w[1] - w[0]) / 2, (w[3] - w[2]) / 3
-    relax.cell_stress(pk.x, pk.y, pk.r, pk.mat, pk.emod, pk.ptr, pk.idx, w[0], w[2], cw, ch,
-                      fd, ep, cnt)  # fmt: skip
-    box = np.array([w[0] - 1.0, w[1] + 1.0, w[2] - 1.0, w[3] + 1.0])
-    tot = relax.pair_stress(pk.x, pk.y, pk.r, pk.mat, pk.emod, pk.ptr, pk.idx, box)
-    assert fd.sum() == pytest.approx(tot[0], rel=1e-12)
-    assert ep.sum() == pytest.approx(tot[1], rel=1e-12) and cnt.sum() == tot[2] > 0
+    fd, ep, cnt = pk.sim.cell_stress(w[0], w[2], cw, ch, 2, 3)
+    tot = pk.sim.cell_stress(w[0] - 1.0, w[2] - 1.0, w[1] - w[0] + 2.0, w[3] - w[2] + 2.0, 1, 1)
+    assert fd.sum() == pytest.approx(tot[0][0, 0], rel=1e-12)
+    assert ep.sum() == pytest.approx(tot[1][0, 0], rel=1e-12) and cnt.sum() == tot[2][0, 0] > 0
     assert np.all(cnt > 0)
+    b, _ = pk.sim.balance()
+    assert cnt.sum() == b["disc_contacts"]
 
 
 def test_install_stress_relieves_a_local_excess() -> None:
@@ -153,16 +126,14 @@ def test_install_stress_relieves_a_local_excess() -> None:
     assert first["contact_pressure"] == pytest.approx(s0, rel=0.2)
     w0 = pk.walls.copy()
     left = pk.x < 0.5 * (w0[0] + w0[1])
-    pk.r[left] *= 1.0 + 3.0 * first["mean_overlap"]
-    pk.rebuild()
+    r_new = pk.r.copy()
+    r_new[left] *= 1.0 + 3.0 * first["mean_overlap"]
+    pk.set_radii(r_new)
 
     def halves() -> tuple[float, float]:
-        xm = 0.5 * (w0[0] + w0[1])
-        out = []
-        for win in (np.array([w0[0], xm, w0[2], w0[3]]), np.array([xm, w0[1], w0[2], w0[3]])):
-            fd, _, _ = relax.pair_stress(pk.x, pk.y, pk.r, pk.mat, pk.emod, pk.ptr, pk.idx, win)
-            out.append(fd / (2.0 * (win[1] - win[0]) * (win[3] - win[2])))
-        return out[0], out[1]
+        cw, ch = 0.5 * (w0[1] - w0[0]), w0[3] - w0[2]
+        fd, _, _ = pk.sim.cell_stress(w0[0], w0[2], cw, ch, 2, 1)
+        return float(fd[0, 0]) / (2.0 * cw * ch), float(fd[0, 1]) / (2.0 * cw * ch)
 
     hl, hr = halves()
     assert hl > 2.5 * s0 and hr == pytest.approx(s0, rel=0.4)  # a local excess
