@@ -19,6 +19,16 @@ import math
 from numba import njit, prange
 
 
+@njit(cache=True, inline="always")
+def _pair_geometry(D, P, k):
+    """Discs (i, j) of pair row k, branch vector (dx, dy) [m], R_i + R_j [m] and d² [m²]."""
+    i = P.pi[k]
+    j = P.pj[k]
+    dx = D.x[j] - D.x[i]
+    dy = D.y[j] - D.y[i]
+    return i, j, dx, dy, D.r[i] + D.r[j], dx * dx + dy * dy
+
+
 @njit(cache=True, parallel=True)
 def grow_radii(D, n):
     """R_i += dR_i for every disc (``D.dr`` [m per step])."""
@@ -94,12 +104,7 @@ def balance(D, C, P, WC, K, npairs, nwc, p, gx, gy, counts, out):
     fsum = 0.0
     nct = 0
     for k in range(npairs):
-        i = P.pi[k]
-        j = P.pj[k]
-        dx = D.x[j] - D.x[i]
-        dy = D.y[j] - D.y[i]
-        rs = D.r[i] + D.r[j]
-        d2 = dx * dx + dy * dy
+        i, j, dx, dy, rs, d2 = _pair_geometry(D, P, k)
         if d2 >= rs * rs or d2 == 0.0:
             continue
         d = math.sqrt(d2)
@@ -139,12 +144,7 @@ def cell_stress(D, P, npairs, x0, y0, cw, ch, fd, eps, count):
             eps[a, b] = 0.0
             count[a, b] = 0.0
     for k in range(npairs):
-        i = P.pi[k]
-        j = P.pj[k]
-        dx = D.x[j] - D.x[i]
-        dy = D.y[j] - D.y[i]
-        rs = D.r[i] + D.r[j]
-        d2 = dx * dx + dy * dy
+        i, j, dx, dy, rs, d2 = _pair_geometry(D, P, k)
         if d2 >= rs * rs:
             continue
         u = (0.5 * (D.x[i] + D.x[j]) - x0) / cw
