@@ -36,7 +36,7 @@ def test_calcite_fraction_target(spec: Specimen) -> None:
 def test_isotropic_stress_installed(spec: Specimen) -> None:
     final = spec.attrs["packing"]["final"]
     # the wall servo's target is 0.05 MPa; the config allows 50 %, the specimens reach it
-    # within 10 % (seeds 1, 2, 3, 11 at scale 0.1: 52.9-58.4 kPa): 20 % is the bound here
+    # within 10 % (seeds 1, 2, 3, 11 at scale 0.1: 54.0-58.9 kPa): 20 % is the bound here
     for k in ("stress_x", "stress_y"):
         assert abs(final[k] - 5e4) <= 0.2 * 5e4
     # growth in the fixed vessel reaches n_sand (up to the PSD sampling of whole discs)
@@ -51,13 +51,13 @@ def test_relaxed_to_static_equilibrium(spec: Specimen) -> None:
     assert pk["relaxation"]["start"]["unbalanced_ratio"] > 1e-2  # the hand-off was not static
 
 
-# Porosity at scale 0.1 over seeds 1, 2, 3 and 11 (docs/specimen.md; remeasured 2026-12-15):
-# interior window 0.1262, 0.1327, 0.1367, 0.1362 (mean 0.1330, sd 0.0048), whole box
-# 0.1446, 0.1445, 0.1452, 0.1475. Below the 0.139 target at this scale: the interior window
+# Porosity at scale 0.1 over seeds 1, 2, 3 and 11 (docs/specimen.md; remeasured 2026-12-18 with
+# genesis on the engine): interior window 0.1259, 0.1328, 0.1378, 0.1361 (mean 0.1331, sd
+# 0.0053), whole box 0.1448, 0.1462, 0.1458, 0.1478. Below the 0.139 target at this scale: the interior window
 # (2.6 x 7.6 mm) holds a few hundred discs, so one specimen scatters by ±0.005, and the mean
 # sits 0.006 under the target, where scale 1 is on it (interior 0.1387).
 POROSITY_SEEDS = (1, 2, 3)
-INTERIOR_MEAN, INTERIOR_SD = 0.1330, 0.0048
+INTERIOR_MEAN, INTERIOR_SD = 0.1331, 0.0053
 
 
 @pytest.fixture(scope="module")
@@ -68,11 +68,11 @@ def more_seeds(spec: Specimen) -> list[Specimen]:
 
 def test_porosity_over_seeds_and_the_wall_layer(more_seeds: list[Specimen]) -> None:
     """Interior porosity (inset 2 sand diameters from the walls) over four specimens: their
-    mean within 3 standard errors of the measured mean (0.1330 ± 3 × 0.0048/2), which also
+    mean within 3 standard errors of the measured mean (0.1331 ± 3 × 0.0053/2), which also
     holds the paper's 0.139 at its upper end; each specimen within 3 sd of it. The wall
     layer — the looser packing along the flat vessel walls, about two sand diameters deep,
     ten times more of the box at scale 0.1 than at scale 1 — makes every whole-box porosity
-    larger than its interior one (by 0.0085-0.0185 for these four)."""
+    larger than its interior one (by 0.0080-0.0190 for these four)."""
     interior = np.array([s.interior_porosity() for s in more_seeds])
     box = np.array([s.porosity() for s in more_seeds])
     assert abs(interior.mean() - INTERIOR_MEAN) <= 3 * INTERIOR_SD / 2
