@@ -53,9 +53,9 @@ def test_relaxed_to_static_equilibrium(spec: Specimen) -> None:
 
 # Porosity at scale 0.1 over seeds 1, 2, 3 and 11 (docs/specimen.md; remeasured 2026-12-18 with
 # genesis on the engine): interior window 0.1259, 0.1328, 0.1378, 0.1361 (mean 0.1331, sd
-# 0.0053), whole box 0.1448, 0.1462, 0.1458, 0.1478. Below the 0.139 target at this scale: the interior window
-# (2.6 x 7.6 mm) holds a few hundred discs, so one specimen scatters by ±0.005, and the mean
-# sits 0.006 under the target, where scale 1 is on it (interior 0.1387).
+# 0.0053), whole box 0.1448, 0.1462, 0.1458, 0.1478. Below the 0.139 target at this scale: the
+# interior window (2.6 x 7.6 mm) holds a few hundred discs, so one specimen scatters by ±0.005,
+# and the mean sits 0.006 under the target, where scale 1 is on it (interior 0.1387).
 POROSITY_SEEDS = (1, 2, 3)
 INTERIOR_MEAN, INTERIOR_SD = 0.1331, 0.0053
 
