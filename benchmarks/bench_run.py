@@ -53,6 +53,7 @@ class NullStore:
 
     def __init__(self) -> None:
         self.history, self.cracks, self.ae_taps = _NullWriter(), _NullWriter(), _NullWriter()
+        self.ae_body_taps = _NullWriter()
 
     def write_snapshot(self, point: str, **kwargs: Any) -> None:
         return None
@@ -101,9 +102,10 @@ def one_run(study: Any, spec_path: Path | None, store_dir: Path | None) -> dict[
     _timed(test, "probe", acc, "probe")
     _timed(sim, "drain_cracks", acc, "drain")
     _timed(sim, "drain_taps", acc, "drain")
+    _timed(sim, "drain_body_taps", acc, "drain")
     _timed(sim, "get_state", acc, "get_state")
     _timed(sim, "contacts", acc, "contacts")
-    for w in ("history", "cracks", "ae_taps"):
+    for w in ("history", "cracks", "ae_taps", "ae_body_taps"):
         _timed(getattr(store, w), "append", acc, "store_append")
         _timed(getattr(store, w), "flush", acc, "store_flush")
     for m in ("write_snapshot", "checkpoint", "close"):

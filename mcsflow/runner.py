@@ -3,7 +3,8 @@ loading protocol → run-store writer, advanced in blocks until the stop rule fi
 
 Order of work per block (Python runs once per block, the engine once per compiled call):
 1. ``sim.run(n)`` up to the next history sample (``output.history_every`` steps);
-2. drain the cracks whose AE window has passed and their tap rows → ``cracks``, ``ae_taps``;
+2. drain the cracks whose AE window has passed and their tap rows → ``cracks``, ``ae_taps``,
+   and the body-tap rows written so far → ``ae_body_taps``;
 3. probe → one ``history`` row; monitoring strains crossed → ``snapshots/<A..E>``; a new
    stress maximum → the ``peak`` snapshot is refreshed (kept in memory, written at checkpoints
    and at the end);
@@ -118,6 +119,8 @@ class Store(Protocol):
     def cracks(self) -> Any: ...
     @property
     def ae_taps(self) -> Any: ...
+    @property
+    def ae_body_taps(self) -> Any: ...
     def write_snapshot(self, point: str, **kwargs: Any) -> None: ...
     def checkpoint(
         self, step: int, engine_state: dict[str, np.ndarray], extra: dict[str, Any]
@@ -236,10 +239,13 @@ class CompressionRun:
     def _drain(self, final: bool = False) -> None:
         cracks = self.sim.drain_cracks(final=final)
         taps = self.sim.drain_taps(final=final)
+        body = self.sim.drain_body_taps(final=final)
         if cracks["step"].size:
             self.store.cracks.append(cracks)
         if taps["crack"].size:
             self.store.ae_taps.append(taps)
+        if body["step"].size:
+            self.store.ae_body_taps.append(body)
 
     def checkpoint(self) -> None:
         """Drain, refresh the peak snapshot and save a checkpoint at the current step."""

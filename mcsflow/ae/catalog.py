@@ -20,6 +20,12 @@ SIGN_CONVENTION = (
     "source bodies cancel; R = contact point - event centre (mean of the event's crack points); "
     "opening -> positive trace"
 )
+SIGN_CONVENTION_BODIES = (
+    "M_ij(t) = sum over the source bodies of the change, since just before the body's first "
+    "bond of the event broke, of sum over its contacts of F_i R_j; F = force the body exerts "
+    "on the contact; R = contact point - event centre (mean of the event's crack points); "
+    "contacts between two source bodies cancel; opening -> positive trace"
+)
 RULE_TEXT = {
     "shared_disc": "join an open event when sharing a source body",
     "contact": "join an open event when sharing a source body or touching one of its source bodies",
@@ -74,7 +80,10 @@ def build_catalog(res: EventResult) -> xr.Dataset:
     end = pe["end_step"].astype(np.int64)
     trunc = pe["truncated"].astype(np.int8)
     steps = (end - cl.start + 1).astype(np.float64)
-    denom = np.maximum(pe["n_contacts"] * steps, 1.0)
+    if "held_den" in pe:  # body taps: share of body-steps
+        denom = np.maximum(pe["held_den"].astype(np.float64), 1.0)
+    else:
+        denom = np.maximum(pe["n_contacts"] * steps, 1.0)
     ev = ("event",)
     data = {
         "start_step": (ev, cl.start.astype(np.int64)),
@@ -119,13 +128,11 @@ def build_catalog(res: EventResult) -> xr.Dataset:
         "window_max": int(res.inputs.window_max),
         "timestep": float(dt),
         "n_cracks_used": int(c["step"].shape[0]),
-        "sign_convention": SIGN_CONVENTION,
+        "sign_convention": SIGN_CONVENTION_BODIES if res.inputs.body_taps else SIGN_CONVENTION,
         "source_type_rule": SOURCE_TYPE,
         "n_truncated_window_max": int(np.sum(trunc == CUT_BY_WINDOW_MAX)),
         "n_truncated_run_end": int(np.sum(trunc == CUT_BY_RUN_END)),
-        "layout_note": "store layout 2: body ids and body-wide taps"
-        if res.inputs.bodies
-        else LAYOUT1_NOTE,
+        "layout_note": _layout_note(res),
         "eigenvalues": "closed form of eqs 19-20 on the symmetric part (arccos clipped, "
         "mean-shifted); M0 eq 18 maximum over the window; Mw eq 21 (2/3 log10 M0 - 6)",
         "energy_source": energy_source,
@@ -134,3 +141,11 @@ def build_catalog(res: EventResult) -> xr.Dataset:
         "complete": True,
     }
     return apply_attrs(ds, "events")
+
+
+def _layout_note(res: EventResult) -> str:
+    if res.inputs.body_taps:
+        return "store layout 3: body ids, body taps (per-body force sums at every step)"
+    if res.inputs.bodies:
+        return "store layout 2: body ids and body-wide per-contact taps"
+    return LAYOUT1_NOTE

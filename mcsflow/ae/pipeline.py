@@ -19,6 +19,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -26,7 +27,7 @@ import numpy.typing as npt
 
 from mcsflow.ae.cluster import Clustering, cluster_cracks, crack_order
 from mcsflow.ae.store import open_group, read_rows
-from mcsflow.ae.tensor import accumulate_tensors, close_windows
+from mcsflow.ae.tensor import accumulate_body_tensors, accumulate_tensors, close_windows
 from mcsflow.ae.windows import check_window_max, crack_durations
 from mcsflow.config.ae import AEConfig
 from mcsflow.errors import InputFileError
@@ -52,6 +53,8 @@ OPTIONAL_CRACK_VARS = ("bond_energy", "body_i", "body_j")
 TAP_VARS = ("crack", "source", "other", "offset", "fx", "fy", "cx", "cy", "ref_fx", "ref_fy")
 BODY_TAP_VARS = ("body", "other_body")
 RING_VARS = ("crack", "offset")
+#: columns of ``ae_body_taps`` (layout 3) the tensors need
+BODY_ROW_VARS = ("step", "body", "fx", "fy", "mxx", "mxy", "myx", "myy", "x", "y", "n_contacts")
 
 #: note stored in the catalog attrs for a store written before body-wide taps (layout 1)
 LAYOUT1_NOTE = (
@@ -79,6 +82,12 @@ class RunInputs:
     timestep: float
     n_taps: int
     bodies: bool  # the store carries body ids (layout 2); else discs stand for bodies
+    body_steps: IntArray | None = None  # ae_body_taps.step (layout 3); None: per-contact taps
+
+    @property
+    def body_taps(self) -> bool:
+        """The store has body taps (layout 3): eq 17 from the per-body sums."""
+        return self.body_steps is not None
 
 
 def load_inputs(path: str | os.PathLike[str]) -> RunInputs:
@@ -103,6 +112,18 @@ def load_inputs(path: str | os.PathLike[str]) -> RunInputs:
     end = cracks["tap_start"] + cracks["tap_count"]
     if end.size and (int(cracks["tap_start"].min()) < 0 or int(end.max()) > n_taps):
         raise InputFileError(f"{path}: cracks.tap_start/tap_count point outside ae_taps")
+    body_steps = None
+    if (Path(path) / "ae_body_taps" / "zarr.json").is_file():
+        bt = open_group(path, "ae_body_taps")
+        missing = [v for v in BODY_ROW_VARS if v not in bt.variables]
+        if missing:
+            raise InputFileError(
+                f"{path}: group 'ae_body_taps' lacks variable(s) {', '.join(missing)}"
+            )
+        nb = int(bt.sizes.get("body_tap", 0))
+        body_steps = read_rows(path, "ae_body_taps", ["step"], [(0, nb)])["step"].astype(np.int64)
+        if body_steps.size and np.any(np.diff(body_steps) < 0):
+            raise InputFileError(f"{path}: ae_body_taps rows are not in step order")
     return RunInputs(
         path=str(path),
         cracks=cracks,
@@ -110,6 +131,7 @@ def load_inputs(path: str | os.PathLike[str]) -> RunInputs:
         timestep=float(taps.attrs["timestep"]),
         n_taps=n_taps,
         bodies=bodies,
+        body_steps=body_steps,
     )
 
 
@@ -178,6 +200,8 @@ def task_events(path: str, spec: dict[str, Any]) -> dict[str, np.ndarray]:
     the last step that every crack of the event has taps for (its step plus its largest
     recorded offset), then each window is closed by :func:`close_windows`.
     """
+    if spec.get("body_ranges") is not None:
+        return task_events_bodies(path, spec)
     cols = read_rows(path, "ae_taps", list(TAP_VARS), spec["ranges"])
     crack_rows: IntArray = spec["crack_rows"]
     wmax = int(spec["window_max"])
@@ -233,6 +257,17 @@ def task_events(path: str, spec: dict[str, Any]) -> dict[str, np.ndarray]:
         held,
         ncontact,
     )
+    out = _close(m, ptr, t0, t1, tlim, wmax)
+    out["held"] = held
+    out["n_contacts"] = ncontact
+    return out
+
+
+def _close(
+    m: FloatArray, ptr: IntArray, t0: IntArray, t1: IntArray, tlim: IntArray, wmax: int
+) -> dict[str, np.ndarray]:
+    """Window close and peak of every event (:func:`close_windows`)."""
+    ne = t0.shape[0]
     out = {
         "end_step": np.zeros(ne, dtype=np.int64),
         "truncated": np.zeros(ne, dtype=np.int64),
@@ -257,8 +292,133 @@ def task_events(path: str, spec: dict[str, Any]) -> dict[str, np.ndarray]:
         out["eig"],
         out["antisym"],
     )
+    return out
+
+
+def task_events_bodies(path: str, spec: dict[str, Any]) -> dict[str, np.ndarray]:
+    """Peak moment tensor of each event of one batch from the body taps (layout 3).
+
+    Each event's source bodies join it with their first crack of the event (in time order) at
+    that crack's step s_b; from then on a body contributes, at every step t,
+
+        A_ij(t) - A_ij^ref,   A_ij = Σ F_i (c_j - x0_j) = T_ij + S_i (o_j - x0_j),
+
+    F the force the body exerts on each of its contacts, c the contact point, x0 the event
+    centre; S, T, o from its ``ae_body_taps`` row at t; A^ref the same sum over the break-step
+    rows of the joining crack (``ae_taps``, offset 0) with the reference forces (just before
+    the break).  Contacts between two source bodies enter from both sides and cancel.  The
+    tensor is built over [t0, tlim] (tlim: the last step every crack of the event has body
+    taps for, at most t0 + W_max), then each window is closed by :func:`close_windows`.
+    """
+    crack_rows: IntArray = spec["crack_rows"]
+    wmax = int(spec["window_max"])
+    crack_ev: IntArray = spec["crack_event"]
+    crack_step: IntArray = spec["crack_step"]
+    rank: IntArray = spec["crack_rank"]
+    bi: IntArray = spec["crack_body_i"]
+    bj: IntArray = spec["crack_body_j"]
+    t0: IntArray = spec["t0"]
+    t1: IntArray = spec["t1"]
+    xc: FloatArray = spec["xc"]
+    yc: FloatArray = spec["yc"]
+    ne = t0.shape[0]
+    nc = crack_rows.shape[0]
+    # body rows, sorted by (body, step)
+    bt = read_rows(path, "ae_body_taps", list(BODY_ROW_VARS), spec["body_ranges"])
+    b_body = bt["body"].astype(np.int64)
+    b_step = bt["step"].astype(np.int64)
+    o = np.lexsort((b_step, b_body))
+    b_body, b_step = b_body[o], b_step[o]
+    span = int(b_step.max()) + wmax + 2 if b_step.size else 1
+    bkey = b_body * span + b_step
+
+    def last_row(body: IntArray, lo: IntArray, hi: IntArray) -> IntArray:
+        """Last step in [lo, hi] with a row of ``body`` (-1: none)."""
+        j = np.searchsorted(bkey, body * span + hi, side="right") - 1
+        ok = (j >= 0) & (b_body[np.maximum(j, 0)] == body)
+        st = np.where(ok, b_step[np.maximum(j, 0)], -1)
+        return np.where(st >= lo, st, -1)
+
+    # coverage of each crack: its bodies' rows from its step (no rows at all: taps off)
+    hi = crack_step + wmax
+    cov = np.minimum(last_row(bi, crack_step, hi), last_row(bj, crack_step, hi))
+    cover = np.where(cov >= 0, cov, hi) if b_step.size else hi
+    tlim = np.full(ne, np.iinfo(np.int64).max, dtype=np.int64)
+    np.minimum.at(tlim, crack_ev, cover)
+    tlim = np.maximum(tlim, t0)
+    # event bodies: (event, body) joined by its first crack of the event
+    e2 = np.concatenate([crack_ev, crack_ev])
+    b2 = np.concatenate([bi, bj])
+    r2 = np.concatenate([rank, rank])
+    c2 = np.concatenate([np.arange(nc), np.arange(nc)])
+    srt = np.lexsort((r2, b2, e2))
+    e2, b2, c2 = e2[srt], b2[srt], c2[srt]
+    first = np.ones(e2.shape[0], dtype=bool)
+    first[1:] = (e2[1:] != e2[:-1]) | (b2[1:] != b2[:-1])
+    eb_ev, eb_body, eb_crack = e2[first], b2[first], c2[first]
+    eb_join = crack_step[eb_crack]
+    # references from the break-step rows of the joining cracks
+    cols = read_rows(path, "ae_taps", [*TAP_VARS, "body"], spec["ranges"])
+    crack = cols["crack"].astype(np.int64)
+    keep = _member(crack, crack_rows) & (cols["offset"] == 0)
+    local = np.searchsorted(crack_rows, crack[keep])
+    rbody = cols["body"][keep].astype(np.int64)
+    nbody = int(max(b2.max(initial=0), rbody.max(initial=0))) + 1
+    eb_key = eb_crack * nbody + eb_body
+    ko = np.argsort(eb_key, kind="stable")
+    pos = np.searchsorted(eb_key[ko], local * nbody + rbody)
+    pos = np.minimum(pos, max(eb_key.size - 1, 0))
+    hit = eb_key.size > 0
+    match = (eb_key[ko][pos] == local * nbody + rbody) if hit else np.zeros(local.size, bool)
+    ref_eb = ko[pos][match]
+    ref_rows = {
+        k: cols[k][keep][match].astype(np.float64) for k in ("cx", "cy", "ref_fx", "ref_fy")
+    }
+    # row ranges of each event body in the sorted body rows: steps [join, tlim]
+    lo_r = np.searchsorted(bkey, eb_body * span + eb_join, side="left")
+    hi_r = np.searchsorted(bkey, eb_body * span + tlim[eb_ev], side="right")
+    lengths = tlim - t0 + 1
+    ptr = np.zeros(ne + 1, dtype=np.int64)
+    np.cumsum(lengths, out=ptr[1:])
+    m = np.zeros((int(ptr[-1]), 4))
+    ncon = np.zeros(int(ptr[-1]), dtype=np.int64)
+    held = np.zeros(ne, dtype=np.int64)
+    steps_in = np.zeros(ne, dtype=np.int64)
+    f64 = {k: np.ascontiguousarray(bt[k][o], dtype=np.float64) for k in BODY_ROW_VARS[2:10]}
+    accumulate_body_tensors(
+        eb_ev.astype(np.int64),
+        eb_join.astype(np.int64),
+        lo_r.astype(np.int64),
+        hi_r.astype(np.int64),
+        np.ascontiguousarray(ref_eb, dtype=np.int64),
+        ref_rows["cx"],
+        ref_rows["cy"],
+        ref_rows["ref_fx"],
+        ref_rows["ref_fy"],
+        np.ascontiguousarray(b_step),
+        f64["fx"],
+        f64["fy"],
+        f64["mxx"],
+        f64["mxy"],
+        f64["myx"],
+        f64["myy"],
+        f64["x"],
+        f64["y"],
+        np.ascontiguousarray(bt["n_contacts"][o], dtype=np.int64),
+        t0,
+        tlim,
+        np.ascontiguousarray(xc, dtype=np.float64),
+        np.ascontiguousarray(yc, dtype=np.float64),
+        ptr,
+        m,
+        ncon,
+        held,
+        steps_in,
+    )
+    out = _close(m, ptr, t0, t1, tlim, wmax)
     out["held"] = held
-    out["n_contacts"] = ncontact
+    out["held_den"] = steps_in
+    out["n_contacts"] = ncon[ptr[:-1] + out["peak_step"] - t0] if ne else np.zeros(0, np.int64)
     return out
 
 
@@ -360,7 +520,17 @@ def _batch_spec(
     srt = np.argsort(rows)
     rows_sorted = rows[srt]
     local_ev = cl.event[rows_sorted] - e_lo
+    body_ranges = None
+    if inp.body_steps is not None and rows_sorted.size:
+        lo = int(cl.start[e_lo:e_hi].min())
+        hi = int(c["step"][rows_sorted].max()) + int(inp.window_max)
+        a = int(np.searchsorted(inp.body_steps, lo, side="left"))
+        b = int(np.searchsorted(inp.body_steps, hi, side="right"))
+        body_ranges = [(a, b)] if b > a else []
     return {
+        "body_ranges": body_ranges,
+        "crack_body_i": c["body_i"][rows_sorted].astype(np.int64),
+        "crack_body_j": c["body_j"][rows_sorted].astype(np.int64),
         "ranges": tap_ranges(c["tap_start"][rows_sorted], c["tap_count"][rows_sorted]),
         "crack_rows": rows_sorted.astype(np.int64),
         "crack_event": local_ev.astype(np.int64),

@@ -128,6 +128,100 @@ def accumulate_tensors(
             m[p, q] += comp[p, q]
 
 
+@njit(cache=True)
+def accumulate_body_tensors(
+    eb_ev: IntArray,
+    eb_join: IntArray,
+    eb_lo: IntArray,
+    eb_hi: IntArray,
+    ref_eb: IntArray,
+    ref_cx: FloatArray,
+    ref_cy: FloatArray,
+    ref_fx: FloatArray,
+    ref_fy: FloatArray,
+    step: IntArray,
+    fx: FloatArray,
+    fy: FloatArray,
+    mxx: FloatArray,
+    mxy: FloatArray,
+    myx: FloatArray,
+    myy: FloatArray,
+    ox: FloatArray,
+    oy: FloatArray,
+    ncontacts: IntArray,
+    t0: IntArray,
+    tlim: IntArray,
+    xc: FloatArray,
+    yc: FloatArray,
+    ptr: IntArray,
+    m: FloatArray,
+    ncon: IntArray,
+    held: IntArray,
+    steps_in: IntArray,
+) -> None:
+    """Eq 17 from body taps (layout 3); fills ``m`` (compensated sums) and ``ncon``.
+
+    Event body k (event ``eb_ev[k]``, joined at step ``eb_join[k]``) owns the body rows
+    ``eb_lo[k]:eb_hi[k]`` (its rows at steps join..tlim, step order) and the break-step
+    contact rows r with ``ref_eb[r] == k`` (point ``ref_c``, reference force on the source
+    ``ref_f``).  At every step t >= join up to tlim it adds
+
+        (T_ij + S_i (o_j - x0_j))(t) - Σ_r (-ref_f_i) (ref_c_j - x0_j)
+
+    with S = (fx, fy) the force the body exerts and T = (mxx, mxy, myx, myy) its first moment
+    about the body centre o.  A step without a row holds the last one (counted in ``held``;
+    ``steps_in`` counts the body-steps).  ``m`` has shape (ptr[-1], 4), row ptr[e] + t - t0[e].
+    """
+    nk = eb_ev.shape[0]
+    comp = np.zeros_like(m)
+    ref = np.zeros((nk, 4))
+    rcomp = np.zeros((nk, 4))
+    for r in range(ref_eb.shape[0]):
+        k = ref_eb[r]
+        e = eb_ev[k]
+        rx = ref_cx[r] - xc[e]
+        ry = ref_cy[r] - yc[e]
+        # exerted reference force: minus the stored force on the source disc
+        _add(ref, rcomp, k, 0, -ref_fx[r] * rx)
+        _add(ref, rcomp, k, 1, -ref_fx[r] * ry)
+        _add(ref, rcomp, k, 2, -ref_fy[r] * rx)
+        _add(ref, rcomp, k, 3, -ref_fy[r] * ry)
+    for k in range(nk):
+        for q in range(4):
+            ref[k, q] += rcomp[k, q]
+    for k in range(nk):
+        e = eb_ev[k]
+        tend = tlim[e]
+        base = ptr[e] - t0[e]
+        lo = eb_lo[k]
+        hi = eb_hi[k]
+        if lo >= hi:
+            continue
+        steps_in[e] += tend - eb_join[k] + 1
+        for i in range(lo, hi):
+            tk = step[i]
+            tnext = step[i + 1] if i + 1 < hi else tend + 1
+            if tnext > tend + 1:
+                tnext = tend + 1
+            ax = ox[i] - xc[e]
+            ay = oy[i] - yc[e]
+            vxx = mxx[i] + fx[i] * ax - ref[k, 0]
+            vxy = mxy[i] + fx[i] * ay - ref[k, 1]
+            vyx = myx[i] + fy[i] * ax - ref[k, 2]
+            vyy = myy[i] + fy[i] * ay - ref[k, 3]
+            for tt in range(tk, tnext):
+                p = base + tt
+                _add(m, comp, p, 0, vxx)
+                _add(m, comp, p, 1, vxy)
+                _add(m, comp, p, 2, vyx)
+                _add(m, comp, p, 3, vyy)
+                ncon[p] += ncontacts[i]
+            held[e] += tnext - tk - 1
+    for p in range(m.shape[0]):
+        for q in range(4):
+            m[p, q] += comp[p, q]
+
+
 @njit(cache=True, inline="always")
 def _m0_at(m: FloatArray, p: int) -> float:
     sym = 0.5 * (m[p, 1] + m[p, 2])

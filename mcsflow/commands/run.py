@@ -45,6 +45,9 @@ def register(app: typer.Typer) -> None:
                 resume = False
                 overwrite = out.exists()  # an empty folder left behind
             if resume:
+                from mcsflow.io import RunStore
+
+                RunStore.check_resumable(out)  # another store layout: refused before all else
                 load_study(config)  # the file must still be valid; the stored config is used
                 study = config_from_store(out)
                 study = study.with_overrides(**{"engine.threads": threads})

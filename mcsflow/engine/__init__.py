@@ -22,6 +22,7 @@ if "NUMBA_THREADING_LAYER" not in os.environ:
     numba.config.THREADING_LAYER = "workqueue"
 
 from mcsflow.engine.simulation import (
+    BODY_TAP_COLUMNS,
     CRACK_COLUMNS,
     TAP_COLUMNS,
     Simulation,
@@ -38,6 +39,7 @@ from mcsflow.engine.state import (
 )
 
 __all__ = [
+    "BODY_TAP_COLUMNS",
     "BOND_INTACT",
     "BOND_NEVER",
     "BOND_SHEAR",

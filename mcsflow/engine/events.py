@@ -1,9 +1,10 @@
 """Event output of a running model: the crack and AE-tap buffers the kernels fill, and how their
-rows are collected and handed out (``drain_cracks``, ``drain_taps``).
+rows are collected and handed out (``drain_cracks``, ``drain_taps``, ``drain_body_taps``).
 
 :class:`EventOutput` is a mixin of :class:`~mcsflow.engine.Simulation`. A crack is handed out once
-its tap window (W_max steps) has passed; its tap rows are contiguous and counted over the whole run
-(docs/store-layout.md ``cracks`` and ``ae_taps``).
+its tap window (W_max steps) has passed; its break-step tap rows are contiguous and counted over
+the whole run; body-tap rows are handed out as they are written, in step order
+(docs/store-layout.md ``cracks``, ``ae_taps``, ``ae_body_taps``).
 """
 
 from __future__ import annotations
@@ -36,11 +37,17 @@ TAP_COLUMNS: tuple[str, ...] = (
 )  # fmt: skip
 """Columns of :meth:`Simulation.drain_taps` (docs/store-layout.md ``ae_taps``)."""
 
+BODY_TAP_COLUMNS: tuple[str, ...] = (
+    "step", "body", "fx", "fy", "mxx", "mxy", "myx", "myy", "x", "y", "n_contacts",
+)  # fmt: skip
+"""Columns of :meth:`Simulation.drain_body_taps` (docs/store-layout.md ``ae_body_taps``)."""
+
 _CRACK_DTYPES = {"step": np.int64, "bond": np.int64, "disc_i": np.int64, "disc_j": np.int64,
                  "mode": np.int8, "bond_class": np.int8, "tap_start": np.int64,
                  "tap_count": np.int64, "body_i": np.int64, "body_j": np.int64}  # fmt: skip
 _TAP_DTYPES = {"crack": np.int64, "source": np.int64, "other": np.int64, "offset": np.int32,
                "body": np.int64, "other_body": np.int64}  # fmt: skip
+_BODY_TAP_DTYPES = {"step": np.int64, "body": np.int64, "n_contacts": np.int32}
 
 _TAP_FIELDS = {
     "c_step": np.int64, "c_bond": np.int64, "c_i": np.int64, "c_j": np.int64,
@@ -51,7 +58,14 @@ _TAP_FIELDS = {
     "t_rfx": np.float64, "t_rfy": np.float64,
     "a_crack": np.int64, "a_source": np.int64, "a_other": np.int64, "a_step0": np.int64,
     "a_rfx": np.float64, "a_rfy": np.float64, "a_pair": np.int64, "a_bond": np.int64,
+    "s_body": np.int64, "s_until": np.int64, "b_slot": np.int64,
+    "u_step": np.int64, "u_body": np.int64, "u_fx": np.float64, "u_fy": np.float64,
+    "u_mxx": np.float64, "u_mxy": np.float64, "u_myx": np.float64, "u_myy": np.float64,
+    "u_x": np.float64, "u_y": np.float64, "u_nc": np.int64,
 }  # fmt: skip
+_U_FIELDS = {"step": "u_step", "body": "u_body", "fx": "u_fx", "fy": "u_fy", "mxx": "u_mxx",
+             "mxy": "u_mxy", "myx": "u_myx", "myy": "u_myy", "x": "u_x", "y": "u_y",
+             "n_contacts": "u_nc"}  # fmt: skip
 
 
 class EventOutput(ModelBuffers):
@@ -59,16 +73,19 @@ class EventOutput(ModelBuffers):
 
     _pending_cracks: list[dict[str, np.ndarray]]
     _pending_taps: list[dict[str, np.ndarray]]
+    _pending_body: list[dict[str, np.ndarray]]
     _tap_rows_out: int
     _crack_rows_out: int
 
     def _alloc_taps(self, cap_c: int, cap_t: int) -> None:
-        """Zeroed crack (``cap_c`` rows), active-entry and tap (``cap_t`` rows) buffers."""
+        """Zeroed crack (``cap_c`` rows), break-entry and tap (``cap_t`` rows) buffers; one
+        body-tap slot per body (discs + clumps); ``cap_t`` body-tap rows."""
         cap_a = max(4, cap_t // 16)
-        self._taps = {
-            k: np.zeros(cap_c if k[0] == "c" else cap_a if k[0] == "a" else cap_t, dtype=dt)
-            for k, dt in _TAP_FIELDS.items()
-        }
+        nbody = self.state.n_discs + self.state.n_clumps
+        caps = {"c": cap_c, "a": cap_a, "t": cap_t, "s": max(1, nbody), "b": max(1, nbody)}
+        caps["u"] = cap_t
+        self._taps = {k: np.zeros(caps[k[0]], dtype=dt) for k, dt in _TAP_FIELDS.items()}
+        self._taps["b_slot"][:] = -1
 
     def _grow_taps(self, need: int) -> None:
         t = self._taps
@@ -85,8 +102,16 @@ class EventOutput(ModelBuffers):
         new_t = max(cap_t, 4 * new_a)
         while new_t - nt < new_a:
             new_t *= 2
+        cap_u = t["u_step"].shape[0]
+        nu, nslot = int(self._iv[L.IV_NBTAP]), int(self._iv[L.IV_NSLOT])
+        need_u = max(int(self._iv[L.IV_NEED_U]), nu + nslot)
+        new_u = cap_u
+        while new_u < 2 * need_u or new_u - nu < 64 * nslot:
+            new_u *= 2
         for k in t:
-            cap = new_c if k.startswith("c_") else new_a if k.startswith("a_") else new_t
+            if k[0] in "sb":
+                continue  # one slot per body: never grows
+            cap = {"c": new_c, "a": new_a, "t": new_t, "u": new_u}[k[0]]
             if t[k].shape[0] != cap:
                 t[k] = grow_array(t[k], cap)
 
@@ -98,8 +123,45 @@ class EventOutput(ModelBuffers):
             raise RunError("set_window_max: cracks were already recorded with the old W_max")
         self._iv[L.IV_WMAX] = int(steps)
 
+    def _collect_body(self) -> None:
+        """Move every body-tap row from the kernel buffer (step order; by body within a step)."""
+        nu = int(self._iv[L.IV_NBTAP])
+        if nu == 0:
+            return
+        t = self._taps
+        order = np.lexsort((t["u_body"][:nu], t["u_step"][:nu]))
+        self._pending_body.append(
+            {
+                c: t[f][order].astype(_BODY_TAP_DTYPES.get(c, np.float64))
+                for c, f in _U_FIELDS.items()
+            }
+        )
+        self._iv[L.IV_NBTAP] = 0
+
+    def _uncollect_body(self) -> None:
+        """Put collected, undrained body-tap rows back at the front of the kernel buffer (so
+        that a saved state holds them)."""
+        if not self._pending_body:
+            return
+        rows = {c: np.concatenate([p[c] for p in self._pending_body]) for c in _U_FIELDS}
+        self._pending_body.clear()
+        t = self._taps
+        nu = int(self._iv[L.IV_NBTAP])
+        n = rows["step"].shape[0]
+        cap = t["u_step"].shape[0]
+        while cap < n + nu:
+            cap *= 2
+        for c, f in _U_FIELDS.items():
+            if t[f].shape[0] != cap:
+                t[f] = grow_array(t[f], cap)
+            t[f][n : n + nu] = t[f][:nu].copy()
+            t[f][:n] = rows[c]
+        self._iv[L.IV_NBTAP] = n + nu
+
     def _collect(self, final: bool = False) -> None:
-        """Move completed cracks (window passed) and their tap rows from the kernel buffers."""
+        """Move completed cracks (window passed) and their tap rows from the kernel buffers,
+        and every body-tap row."""
+        self._collect_body()
         iv = self._iv
         t = self._taps
         nc, nt = int(iv[L.IV_NCRACK]), int(iv[L.IV_NTAP])
@@ -215,5 +277,18 @@ class EventOutput(ModelBuffers):
         return self._take("cracks", final)
 
     def drain_taps(self, *, final: bool = False) -> dict[str, np.ndarray]:
-        """AE tap rows of the drained cracks (contiguous per crack), :data:`TAP_COLUMNS`."""
+        """AE tap rows of the drained cracks (contiguous per crack), :data:`TAP_COLUMNS`: the
+        contacts of the source bodies at the break step (offset 0)."""
         return self._take("taps", final)
+
+    def drain_body_taps(self, *, final: bool = False) -> dict[str, np.ndarray]:
+        """Body-tap rows written so far and not yet handed out, :data:`BODY_TAP_COLUMNS`, in
+        step order (by body within a step); ``final`` has no effect (every row written is
+        complete)."""
+        self._collect_body()
+        pend = self._pending_body
+        if not pend:
+            return {c: np.zeros(0, dtype=_BODY_TAP_DTYPES.get(c, np.float64)) for c in _U_FIELDS}
+        out = {c: np.concatenate([p[c] for p in pend]) for c in _U_FIELDS}
+        pend.clear()
+        return out

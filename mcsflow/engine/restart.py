@@ -26,6 +26,7 @@ class Restart(EventOutput):
         """Everything needed to continue bit for bit (copies); see :meth:`from_state`."""
         self._sync_bonds()
         self._collect()
+        self._uncollect_body()  # undrained body-tap rows stay in the saved buffer
         if self._pending_cracks:
             raise RunError(
                 "get_state: drain_cracks()/drain_taps() first (undrained rows would be lost)"

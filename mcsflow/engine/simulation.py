@@ -24,7 +24,7 @@ from mcsflow.config.engine import EngineConfig
 from mcsflow.engine.bodies import THICKNESS_M, Bodies, pairs_within
 from mcsflow.engine.buffers import ModelBuffers
 from mcsflow.engine.diagnostics import Diagnostics
-from mcsflow.engine.events import CRACK_COLUMNS, TAP_COLUMNS, EventOutput
+from mcsflow.engine.events import BODY_TAP_COLUMNS, CRACK_COLUMNS, TAP_COLUMNS, EventOutput
 from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.kernels.step import compute_forces, run_block
 from mcsflow.engine.quasistatic import QuasiStatic
@@ -33,7 +33,14 @@ from mcsflow.engine.state import DemState
 from mcsflow.errors import RunError
 from mcsflow.materials import MaterialTable
 
-__all__ = ["CRACK_COLUMNS", "TAP_COLUMNS", "THICKNESS_M", "Simulation", "pairs_within"]
+__all__ = [
+    "BODY_TAP_COLUMNS",
+    "CRACK_COLUMNS",
+    "TAP_COLUMNS",
+    "THICKNESS_M",
+    "Simulation",
+    "pairs_within",
+]
 
 
 class Simulation(Restart, Diagnostics, QuasiStatic, Bodies, EventOutput):
@@ -100,6 +107,7 @@ class Simulation(Restart, Diagnostics, QuasiStatic, Bodies, EventOutput):
         self._iv[L.IV_WMAX] = window_max
         self._pending_cracks: list[dict[str, np.ndarray]] = []
         self._pending_taps: list[dict[str, np.ndarray]] = []
+        self._pending_body: list[dict[str, np.ndarray]] = []
         self._tap_rows_out = 0  # global tap rows handed out so far
         self._crack_rows_out = 0
         if _restore is not None:

@@ -8,10 +8,15 @@ from __future__ import annotations
 from typing import Final
 
 #: Version of the store layout; bump the major part on an incompatible change.
-SCHEMA_VERSION: Final = "2.0"  # 2.0: body ids, body-wide AE taps, bond energy
+SCHEMA_VERSION: Final = "3.0"  # 3.0: body taps; 2.0: body ids, body-wide AE taps, bond energy
 
 #: Appendable groups and their row dimension.
-APPENDABLE: Final[dict[str, str]] = {"history": "sample", "cracks": "crack", "ae_taps": "tap"}
+APPENDABLE: Final[dict[str, str]] = {
+    "history": "sample",
+    "cracks": "crack",
+    "ae_taps": "tap",
+    "ae_body_taps": "body_tap",
+}
 
 #: Parent group of the snapshot subgroups.
 SNAPSHOTS: Final = "snapshots"
@@ -30,11 +35,20 @@ GENERATED_SCHEMAS: Final[tuple[str, ...]] = (
     "history",
     "cracks",
     "ae_taps",
+    "ae_body_taps",
     "snapshots",
     "run",
     "analysis",
     "specimen",
 )
+
+
+def layout_major(version: object) -> int | None:
+    """Major part of a store's ``mcsflow_schema_version`` ("2.0" -> 2); None if unreadable."""
+    try:
+        return int(str(version).split(".", 1)[0])
+    except ValueError:
+        return None
 
 
 def is_hidden(name: str) -> bool:

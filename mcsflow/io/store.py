@@ -40,15 +40,21 @@ from mcsflow.io.layout import (
     SCHEMA_VERSION,
     SNAPSHOTS,
     is_hidden,
+    layout_major,
 )
 from mcsflow.io.metadata import git_revision, package_versions
 from mcsflow.io.writer import GroupWriter
 from mcsflow.registry import apply_attrs, group_specs
 
 #: Default rows per chunk of each appendable group (history rows are few and small).
-DEFAULT_CHUNK_ROWS: dict[str, int] = {"history": 4096, "cracks": 65_536, "ae_taps": 65_536}
-#: Chunks per shard (ae_taps grows to millions of rows: one file per shard, not per chunk).
-DEFAULT_SHARD_CHUNKS: dict[str, int] = {"ae_taps": 8}
+DEFAULT_CHUNK_ROWS: dict[str, int] = {
+    "history": 4096,
+    "cracks": 65_536,
+    "ae_taps": 65_536,
+    "ae_body_taps": 65_536,
+}
+#: Chunks per shard (the tap groups grow to millions of rows: one file per shard, not per chunk).
+DEFAULT_SHARD_CHUNKS: dict[str, int] = {"ae_taps": 8, "ae_body_taps": 8}
 
 
 def _empty_group_dataset(name: str) -> xr.Dataset:
@@ -66,7 +72,8 @@ class RunStore:
     path:
         The store folder.
     writers:
-        One :class:`GroupWriter` per appendable group (``history``, ``cracks``, ``ae_taps``).
+        One :class:`GroupWriter` per appendable group (``history``, ``cracks``, ``ae_taps``,
+        ``ae_body_taps``).
     """
 
     def __init__(self, path: Path) -> None:
@@ -129,7 +136,7 @@ class RunStore:
             shutil.rmtree(p) if p.is_dir() else p.unlink()
         rows = dict(DEFAULT_CHUNK_ROWS)
         if isinstance(chunk_rows, int):
-            rows.update({"cracks": chunk_rows, "ae_taps": chunk_rows})
+            rows.update({"cracks": chunk_rows, "ae_taps": chunk_rows, "ae_body_taps": chunk_rows})
             rows["history"] = min(rows["history"], chunk_rows)
         elif chunk_rows is not None:
             rows.update(chunk_rows)
@@ -182,6 +189,29 @@ class RunStore:
             raise RunError(f"{p}: cannot create run store: {err.strerror or err}") from None
         return cls(p)
 
+    @staticmethod
+    def check_resumable(path: str | Path) -> Any:
+        """The root attrs of a store this version can resume; else a one-line
+        :class:`InputFileError` (no store, not readable, not mcsflow's, or written with another
+        store layout: its engine state and tap groups differ)."""
+        p = Path(path)
+        if not (p / "zarr.json").is_file():
+            raise InputFileError(f"{p}: no run store to resume")
+        try:
+            attrs = zarr.open_group(str(p), mode="r", use_consolidated=False).attrs
+        except (OSError, ValueError) as err:
+            raise InputFileError(f"{p}: not a readable run store: {err}") from None
+        if "mcsflow_schema_version" not in attrs:
+            raise InputFileError(f"{p}: not an mcsflow run store")
+        version = attrs["mcsflow_schema_version"]
+        if layout_major(version) != layout_major(SCHEMA_VERSION):
+            raise InputFileError(
+                f"{p}: store layout {version} cannot be resumed by this version (layout "
+                f"{SCHEMA_VERSION}); start the run again with --overwrite (`mcsflow analyse` "
+                "still reads it)"
+            )
+        return attrs
+
     @classmethod
     def open_for_resume(cls, path: str | Path) -> RunStore:
         """Open an unfinished store to continue it after a crash, ``kill -9`` or Ctrl-C.
@@ -193,15 +223,8 @@ class RunStore:
         Raises :class:`InputFileError` if ``path`` is not a run store or the run is complete.
         """
         p = Path(path)
-        if not (p / "zarr.json").is_file():
-            raise InputFileError(f"{p}: no run store to resume")
-        try:
-            attrs = zarr.open_group(str(p), mode="r", use_consolidated=False).attrs
-        except (OSError, ValueError) as err:
-            raise InputFileError(f"{p}: not a readable run store: {err}") from None
-        if "mcsflow_schema_version" not in attrs or any(
-            not (p / g / "zarr.json").is_file() for g in APPENDABLE
-        ):
+        attrs = cls.check_resumable(p)
+        if any(not (p / g / "zarr.json").is_file() for g in APPENDABLE):
             raise InputFileError(f"{p}: not an mcsflow run store")
         if attrs.get("complete"):
             raise InputFileError(f"{p}: run is complete; nothing to resume (use --overwrite)")
@@ -232,6 +255,11 @@ class RunStore:
     def ae_taps(self) -> GroupWriter:
         """Writer of ``ae_taps`` (dim ``tap``)."""
         return self.writers["ae_taps"]
+
+    @property
+    def ae_body_taps(self) -> GroupWriter:
+        """Writer of ``ae_body_taps`` (dim ``body_tap``)."""
+        return self.writers["ae_body_taps"]
 
     def set_group_attrs(self, name: str, **attrs: Any) -> None:
         """Set JSON-compatible attrs of a group (e.g. ``ae_taps``: ``window_max``, ``timestep``)."""

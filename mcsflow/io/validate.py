@@ -11,7 +11,7 @@ import jsonschema
 import zarr
 
 from mcsflow.errors import InputFileError
-from mcsflow.io.layout import APPENDABLE, COMMITTED, SNAPSHOTS
+from mcsflow.io.layout import APPENDABLE, COMMITTED, SNAPSHOTS, layout_major
 from mcsflow.io.readers import list_groups
 from mcsflow.registry import schema_dir
 
@@ -98,7 +98,10 @@ def validate_store(path: str | Path, *, strict: bool = True) -> list[str]:
         problems += _errors(run_validator, {"group": "/", "attrs": root_attrs}, "/")
     complete = bool(root_attrs.get("complete", False))
     present = set(list_groups(p))
+    major = layout_major(root_attrs.get("mcsflow_schema_version"))
     for name in APPENDABLE:
+        if name == "ae_body_taps" and major is not None and major < 3:
+            continue  # older layouts have per-contact taps only
         if name not in present:
             problems.append(f"{name}: group missing")
     for name in sorted(present):

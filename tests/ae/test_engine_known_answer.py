@@ -8,11 +8,11 @@ tension: one crack, one event, source bodies 1 and 2.  What the catalog must hol
   arm is along x and M = diag(M_xx, 0): eigenvalues (M_xx, 0), source type exactly +50 (a
   uniaxial dipole, docs/ae.md) and M0 = |M_xx| / sqrt 2 (eq 18).
 * The broken bond is internal to the source (1 and 2 are both source bodies) and cancels, so
-  M_xx(t) = ΔF_10,x (c_01,x - x_c) + ΔF_23,x (c_23,x - x_c), with ΔF_10 the change of the force
-  disc 1 exerts on disc 0 since the break step's force pass (the reference the engine records;
-  so M(t_b) = 0), likewise 2 on 3, c the contact points and x_c the crack point.  The test
-  takes these forces from a second, identical run through ``Simulation.contacts()`` (not from
-  the taps) at every step of the window.
+  M_xx(t) = Δ[F_10,x (c_01,x - x_c)] + Δ[F_23,x (c_23,x - x_c)]: the change, since the break
+  step's force pass (bond 1-2 still intact there; so M(t_b) = 0), of the first moment of the
+  force disc 1 exerts on disc 0 about the crack point x_c, likewise 2 on 3 (c: the contact
+  points).  The test takes these forces and points from a second, identical run through
+  ``Simulation.contacts()`` (not from the taps) at every step of the window.
 * Released, disc 1 recoils toward 0 and the tension in 0-1 drops: ΔF_10,x < 0 at an arm < 0,
   so M_xx > 0 (an opening).
 * Bond energy: a pure axial stretch, F̄n = k̄n Ā Δd, E = F̄n Δd / 2 with Δd the stretch of 1-2
@@ -58,12 +58,14 @@ def test_engine_chain_event(tmp_path: Path) -> None:
     sim.run(W * 40)
     cr = sim.drain_cracks(final=True)
     tp = sim.drain_taps(final=True)
+    bt = sim.drain_body_taps(final=True)
     assert cr["bond"].tolist() == [1] and cr["mode"].tolist() == [1]
     path = tmp_path / "chain.zarr"
     store = RunStore.create(path, config_json=json.dumps({"ae": {}}), seed=0)
     store.set_group_attrs("ae_taps", window_max=W, timestep=sim.dt)
     store.cracks.append(cr)
     store.ae_taps.append(tp)
+    store.ae_body_taps.append(bt)
     store.close(complete=True)
     ev = analyse_run(path, CFG, workers=0, write=False)
 
@@ -74,8 +76,9 @@ def test_engine_chain_event(tmp_path: Path) -> None:
     # reference: the forces of the break step's force pass (bond 1-2 still intact there; the
     # pairs 0-1 and 2-3 are not changed by its removal)
     ref = sim2.contacts()
-    f10_ref = _pair_force(ref, 0, 1)[0]  # force 1 exerts on 0 = contacts()' force on 0 from 1
-    f23_ref = -_pair_force(ref, 2, 3)[0]  # force 2 exerts on 3 = -(force on 2 from 3)
+    f10_ref, c01_ref = _pair_force(ref, 0, 1)  # 1 exerts on 0 = contacts()' force on 0 from 1
+    f23_ref, c23_ref = _pair_force(ref, 2, 3)
+    f23_ref = -f23_ref  # force 2 exerts on 3 = -(force on 2 from 3)
     s2 = sim2.state
     stretch = float(s2.x[2] - s2.x[1]) - 2 * R
     xc = float(cr["x"][0])
@@ -86,7 +89,10 @@ def test_engine_chain_event(tmp_path: Path) -> None:
         c = sim2.contacts()
         f10, c01 = _pair_force(c, 0, 1)
         f23, c23 = _pair_force(c, 2, 3)
-        mxx.append((f10 - f10_ref) * (c01 - xc) + (-f23 - f23_ref) * (c23 - xc))
+        mxx.append(
+            f10 * (c01 - xc) - f10_ref * (c01_ref - xc) + (-f23) * (c23 - xc)
+            - f23_ref * (c23_ref - xc)
+        )  # fmt: skip
     mxx = np.asarray(mxx)
 
     assert ev.sizes["event"] == 1

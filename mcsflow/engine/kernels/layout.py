@@ -25,7 +25,10 @@ IV_TAPS_ON = 14  # 1: record AE taps
 IV_WMAX = 15  # W_max [steps]
 IV_GROW_LEFT = 16  # steps of radius growth left (D.dr per step; kernels/quasistatic.py)
 IV_SERVO = 17  # 1: the wall stress servo runs after each force pass (W.sv_*)
-IV_SIZE = 18
+IV_NSLOT = 18  # tapped bodies (body-tap slots in use)
+IV_NBTAP = 19  # rows in the body-tap buffer
+IV_NEED_U = 20  # body-tap rows asked for by a NEED_TAPS status
+IV_SIZE = 21
 
 # float64 parameters `fp`
 FP_DT = 0
@@ -63,6 +66,7 @@ Taps = namedtuple(
     "Taps",
     "c_step c_bond c_i c_j c_mode c_x c_y c_fn c_fs c_m "
     "t_crack t_source t_other t_offset t_fx t_fy t_cx t_cy t_rfx t_rfy "
-    "a_crack a_source a_other a_step0 a_rfx a_rfy a_pair a_bond",
+    "a_crack a_source a_other a_step0 a_rfx a_rfy a_pair a_bond "
+    "s_body s_until b_slot u_step u_body u_fx u_fy u_mxx u_mxy u_myx u_myy u_x u_y u_nc",
 )
 Classes = namedtuple("Classes", "emod kratio fric")

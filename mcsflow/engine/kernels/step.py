@@ -5,9 +5,9 @@ Order of work inside step s (PFC cycle: law of motion, then force-displacement):
 the forces of step s − 1 and the motion of those discs, then clumps (local damping), walls
 translate, radii grow (genesis only), NaN/runaway check, 3. neighbour rebuild when a disc or
 wall moved more than half the skin (disc displacement + radius growth), 4. linear contacts,
-wall contacts and parallel bonds in one parallel pass (history double-buffered), 5. cracks and
-AE tap entries (serial, rare), 6. AE tap rows, wall servo (genesis only), 7. commit (flip the
-history row, step += 1).
+wall contacts and parallel bonds in one parallel pass (history double-buffered), 5. cracks,
+AE break entries and body taps (serial, rare), 6. AE tap rows (break step) and body-tap rows,
+wall servo (genesis only), 7. commit (flip the history row, step += 1).
 A block can stop early with a status (see ``layout``); the Python layer answers and calls again,
 and the result is identical to an uninterrupted run (every piece of state lives in the arrays).
 """
@@ -22,7 +22,7 @@ from mcsflow.engine.kernels.forces import force_pass, gather
 from mcsflow.engine.kernels.motion import first_bad, move_clumps, move_discs, move_walls
 from mcsflow.engine.kernels.neighbours import needs_rebuild, rebuild, walls_moved
 from mcsflow.engine.kernels.quasistatic import grow_radii, servo_walls
-from mcsflow.engine.kernels.taps import discover_taps, process_cracks, relink_taps, write_taps
+from mcsflow.engine.kernels.taps import process_cracks, relink_taps, write_body_taps, write_taps
 
 
 @njit(cache=True)
@@ -91,7 +91,9 @@ def run_block(D, C, W, P, WC, B, T, K, iv, fp, nsteps):
                     status = L.ST_BUFFERS_FULL
                     break
                 if taps_on and (
-                    cap_a - iv[L.IV_NACT] < cap_a // 2 or cap_t - iv[L.IV_NTAP] < cap_a
+                    cap_a - iv[L.IV_NACT] < cap_a // 2
+                    or cap_t - iv[L.IV_NTAP] < cap_a
+                    or T.u_step.shape[0] - iv[L.IV_NBTAP] < iv[L.IV_NSLOT]
                 ):
                     status = L.ST_BUFFERS_FULL
                     break
@@ -146,9 +148,6 @@ def run_block(D, C, W, P, WC, B, T, K, iv, fp, nsteps):
                 break
             relink_taps(P, WC, B, T, iv)
             rebuild_due = False
-        if taps_on and discover_taps(D, C, W, P, WC, B, T, iv, step) > 0:
-            status = L.ST_NEED_TAPS
-            break
         p = iv[L.IV_PARITY]
         force_pass(
             D, W, P, WC, B, K, iv[L.IV_NPAIRS], iv[L.IV_NWC], nb, dt, p, L.NCHUNK, chunk_breaks
@@ -163,6 +162,7 @@ def run_block(D, C, W, P, WC, B, T, K, iv, fp, nsteps):
                 break
         if taps_on:
             write_taps(D, W, P, WC, B, T, iv, step)
+            write_body_taps(D, C, W, P, WC, B, T, iv, step)
         if iv[L.IV_SERVO] == 1:
             servo_walls(W, WC, K, iv[L.IV_NWC], dt, sv_load, sv_count)
         iv[L.IV_PARITY] = 1 - p

@@ -1,18 +1,24 @@
-"""Crack events and AE taps (pfc-lpbm-and-ae.md §2, docs/store-layout.md `cracks`/`ae_taps`).
+"""Crack events and AE taps (pfc-lpbm-and-ae.md §2, docs/store-layout.md `cracks`, `ae_taps`,
+`ae_body_taps`).
 
 A crack's sources are the two *bodies* its bond joined: a free disc, or the whole crystal clump
 a seed belongs to (body id: the disc index for a free disc, n_disc + clump index for a clump,
-see :func:`body_of`).  When bonds break in a step the crack pass (serial, breaks are rare) writes
-one crack row per broken bond and opens one *active tap entry* per contact of every member disc
-of both source bodies present just before the break (intact bonds, touching pairs, touching
-walls), with the force on the source disc at that moment as reference.  Every later step, before
-the force pass, :func:`discover_taps` adds an entry (reference 0) for each contact a source body
-of a still-open crack has made since (a closing gap, a new wall contact).  Every step from the
-break step (offset 0) to W_max each active entry writes one tap row: the current total force
-(linear + bond) on the source disc and the contact point.  Entries expire after offset W_max.
+see :func:`body_of`).  When bonds break in a step the crack pass (serial, breaks are rare)
 
-Active entries are kept sorted by (crack, source, other), so the existence test of the discovery
-pass is a binary search; the expiry compaction keeps the order.
+* writes one crack row per broken bond;
+* opens one *break entry* per contact of every member disc of both source bodies present just
+  before the break (intact bonds, touching pairs, touching walls), with the force on the source
+  disc at that moment as reference; after the force pass of the break step each entry writes
+  one ``ae_taps`` row (offset 0: the force after the broken bonds are gone, the reference, the
+  contact point) and is dropped (:func:`write_taps`).  These rows are the crack's contact ring
+  and the reference of eq 17;
+* taps both source bodies: a body-tap slot per body, kept until W_max steps after the body's
+  latest crack.  Every step from its opening (the break step) each slot writes one
+  ``ae_body_taps`` row (:func:`write_body_taps`): the sum S of the forces the body exerts on
+  every present contact of its member discs and their first moment T_ij = Σ F_i (c_j - o_j)
+  about the body centre o (contacts inside a clump excluded).  Contacts made after the break
+  (a closing gap, a new wall contact) are in the sums from the step they touch; nothing has
+  to look for them.
 """
 
 import math
@@ -259,84 +265,6 @@ def _sort_tail(T, lo, hi):
             k -= 1
 
 
-@njit(cache=True, inline="always")
-def _has_entry(T, nact, gid, s, o):
-    """Binary search of the sorted active entries [0, nact) for (gid, s, o)."""
-    lo = 0
-    hi = nact
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if _key_less(T.a_crack[mid], T.a_source[mid], T.a_other[mid], gid, s, o):
-            lo = mid + 1
-        else:
-            hi = mid
-    return lo < nact and T.a_crack[lo] == gid and T.a_source[lo] == s and T.a_other[lo] == o
-
-
-@njit(cache=True)
-def discover_taps(D, C, W, P, WC, B, T, iv, step):
-    """Open entries for contacts the source bodies of open cracks made since their break.
-
-    Runs before the force pass of ``step`` (positions of this step, bonds as of the last step;
-    bonds never form, so a bonded contact is never new).  For every crack still tapping at
-    ``step`` (1 <= step - break step <= W_max), every contact of every member disc of both
-    source bodies that has no entry gets one: reference force 0 (the contact did not exist at
-    the break), offset counted from the break.  Returns 0, or the entry capacity needed (> 0)
-    when the buffer is too small; nothing is modified then, so the step can be redone exactly.
-    """
-    nc = iv[3]
-    if nc == 0:
-        return 0
-    n = D.x.shape[0]
-    wmax = iv[15]
-    gid0 = iv[6] - nc
-    nact = iv[5]
-    cap_a = T.a_crack.shape[0]
-    nnew = 0
-    r = nc - 1
-    while r >= 0 and step - T.c_step[r] <= wmax:
-        if step - T.c_step[r] >= 1:
-            gid = gid0 + r
-            for side in range(2):
-                d = T.c_i[r] if side == 0 else T.c_j[r]
-                if side == 1 and body_of(d, D.clump, n) == body_of(T.c_i[r], D.clump, n):
-                    continue
-                c = D.clump[d]
-                a0 = C.ptr[c] if c >= 0 else 0
-                a1 = C.ptr[c + 1] if c >= 0 else 1
-                for a in range(a0, a1):
-                    s = C.mem[a] if c >= 0 else d
-                    # the others go to the free tail of a_other, then are checked one by one
-                    cnt = _contacts_of(s, D, W, P, WC, B, T.a_other, 0, False)
-                    if nact + nnew + cnt > cap_a:
-                        iv[13] = nact + nnew + cnt
-                        return iv[13]
-                    base = nact + nnew
-                    _contacts_of(s, D, W, P, WC, B, T.a_other, base, True)
-                    k = 0
-                    for e in range(base, base + cnt):
-                        o = T.a_other[e]
-                        if _has_entry(T, nact, gid, s, o):
-                            continue
-                        q = base + k
-                        T.a_other[q] = o
-                        T.a_crack[q] = gid
-                        T.a_source[q] = s
-                        T.a_step0[q] = T.c_step[r]
-                        T.a_rfx[q] = 0.0
-                        T.a_rfy[q] = 0.0
-                        kp, bl = find_links(s, o, P, WC, B)
-                        T.a_pair[q] = kp
-                        T.a_bond[q] = bl
-                        k += 1
-                    nnew += k
-        r -= 1
-    if nnew > 0:
-        _sort_tail(T, nact, nact + nnew)
-        iv[5] = nact + nnew
-    return 0
-
-
 @njit(cache=True)
 def _body_count(d, D, C, W, P, WC, B, T):
     """Number of present contacts of every member disc of disc d's body."""
@@ -373,12 +301,27 @@ def _open_body(d, gid, step, D, C, W, P, WC, B, T, iv):
 
 
 @njit(cache=True)
-def process_cracks(D, C, W, P, WC, B, T, iv, nb, nchunk, chunk_breaks, step, p):
-    """Record the cracks of this step and open their tap entries; remove the broken bonds.
+def open_body_tap(bid, step, T, iv):
+    """Tap body ``bid`` from ``step`` to ``step`` + W_max (a slot; an open one is extended)."""
+    k = T.b_slot[bid]
+    if k < 0:
+        k = iv[16]
+        T.s_body[k] = bid
+        T.b_slot[bid] = k
+        iv[16] = k + 1
+    T.s_until[k] = step + iv[15]
 
-    Entries: every contact of every member disc of both source bodies (a crystal: all its
-    seeds), sorted by (crack, source, other).  Returns 0, or the tap-entry capacity needed
-    (> 0) when the crack or entry buffers are too small (nothing modified then: the step's
+
+@njit(cache=True)
+def process_cracks(D, C, W, P, WC, B, T, iv, nb, nchunk, chunk_breaks, step, p):
+    """Record the cracks of this step, open their break entries and body taps; remove the
+    broken bonds.
+
+    Break entries: every contact of every member disc of both source bodies (a crystal: all
+    its seeds), sorted by (crack, source, other).  Body taps: a slot per source body, open
+    until W_max steps after this step (:func:`open_body_tap`).  Returns 0, or the capacity
+    needed (> 0) when the crack, entry or body-tap row buffers are too small (``iv[IV_NEED]``
+    for cracks/entries, ``iv[IV_NEED_U]`` for body-tap rows; nothing modified then: the step's
     force part can be redone exactly).
     """
     taps_on = iv[14] == 1
@@ -398,9 +341,12 @@ def process_cracks(D, C, W, P, WC, B, T, iv, nb, nchunk, chunk_breaks, step, p):
                         need += _body_count(B.j[b], D, C, W, P, WC, B, T)
     cap_c = T.c_step.shape[0]
     cap_a = T.a_crack.shape[0]
-    if iv[3] + ncr > cap_c or iv[5] + need > cap_a:
+    # body-tap rows of this step: every open slot plus (at most) two new ones per crack
+    need_u = iv[17] + iv[16] + 2 * ncr if taps_on else 0
+    if iv[3] + ncr > cap_c or iv[5] + need > cap_a or need_u > T.u_step.shape[0]:
         iv[13] = max(iv[3] + ncr, iv[5] + need)
-        return iv[13]
+        iv[18] = need_u
+        return max(iv[13], 1)
     for c in range(nchunk):
         if chunk_breaks[c] == 0:
             continue
@@ -430,6 +376,8 @@ def process_cracks(D, C, W, P, WC, B, T, iv, nb, nchunk, chunk_breaks, step, p):
                 if body_of(j, D.clump, n) != body_of(i, D.clump, n):
                     _open_body(j, gid, step, D, C, W, P, WC, B, T, iv)
                 _sort_tail(T, e0, iv[5])
+                open_body_tap(body_of(i, D.clump, n), step, T, iv)
+                open_body_tap(body_of(j, D.clump, n), step, T, iv)
     # remove the broken bonds (force, moment and stiffness at once)
     for c in range(nchunk):
         if chunk_breaks[c] == 0:
@@ -516,28 +464,202 @@ def _tap_rows(D, W, P, WC, B, T, nact, base, step):
 
 @njit(cache=True)
 def write_taps(D, W, P, WC, B, T, iv, step):
-    """One tap row per active entry at this step; drop entries that reached W_max."""
+    """One ``ae_taps`` row (offset 0) per break entry of this step; then the entries are dropped
+    (the later forces of the source bodies are in the body taps)."""
     nact = iv[5]
     if nact == 0:
         return
     base = iv[4]
     _tap_rows(D, W, P, WC, B, T, nact, base, step)
     iv[4] = base + nact
-    wmax = iv[15]
+    iv[5] = 0
+
+
+@njit(cache=True, inline="always")
+def _add_term(fx, fy, cx, cy, ox, oy, acc):
+    """acc += the exerted force (-fx, -fy) [N] at (cx, cy) [m]: S and T about (ox, oy)."""
+    rx = cx - ox
+    ry = cy - oy
+    acc[0] -= fx
+    acc[1] -= fy
+    acc[2] -= fx * rx
+    acc[3] -= fx * ry
+    acc[4] -= fy * rx
+    acc[5] -= fy * ry
+
+
+@njit(cache=True)
+def _disc_sums(s, cl, ox, oy, d_x, d_y, d_r, d_clump, p_ptr, p_pj, p_pi, p_in_ptr, p_in_idx, p_fx,
+               p_fy, wc_ptr, wc_w, wc_fx, wc_fy, w_x0, w_y0, w_x1, w_y1, b_i, b_j, b_state, b_fx,
+               b_fy, b_adj_ptr, b_adj, acc):  # fmt: skip
+    """Add the contacts of member disc s (of clump ``cl``, -1: a free disc) to ``acc``.
+
+    Linear parts of the listed pairs, intact bonds and wall contacts, each with the force on s
+    (the kernels store a pair's and a bond's force on its second disc) at the contact point;
+    pairs and bonds inside the clump are skipped.  Returns the number of contacts: touching
+    pairs, intact bonds between discs not touching, wall contacts with a force.
+    """
+    cnt = 0
+    for side in range(2):
+        ka = p_ptr[s] if side == 0 else p_in_ptr[s]
+        kb = p_ptr[s + 1] if side == 0 else p_in_ptr[s + 1]
+        for a in range(ka, kb):
+            k = a if side == 0 else p_in_idx[a]
+            o = p_pj[k] if side == 0 else p_pi[k]
+            if cl >= 0 and d_clump[o] == cl:
+                continue
+            dx = d_x[o] - d_x[s]
+            dy = d_y[o] - d_y[s]
+            rs = d_r[o] + d_r[s]
+            if dx * dx + dy * dy < rs * rs:
+                cnt += 1
+            fx = p_fx[k]
+            fy = p_fy[k]
+            if fx != 0.0 or fy != 0.0:
+                cx, cy = pair_point(min(s, o), max(s, o), d_x, d_y, d_r)
+                if side == 0:  # s is the pair's first disc
+                    fx = -fx
+                    fy = -fy
+                _add_term(fx, fy, cx, cy, ox, oy, acc)
+    for a in range(b_adj_ptr[s], b_adj_ptr[s + 1]):
+        b = b_adj[a]
+        first = b >= 0  # s is the bond's first disc
+        if not first:
+            b = -1 - b
+        if b_state[b] != 3:
+            continue
+        o = b_j[b] if first else b_i[b]
+        if cl >= 0 and d_clump[o] == cl:
+            continue
+        dx = d_x[o] - d_x[s]
+        dy = d_y[o] - d_y[s]
+        rs = d_r[o] + d_r[s]
+        if dx * dx + dy * dy >= rs * rs:
+            cnt += 1
+        fx = b_fx[b]
+        fy = b_fy[b]
+        if first:
+            fx = -fx
+            fy = -fy
+        cx, cy = pair_point(min(s, o), max(s, o), d_x, d_y, d_r)
+        _add_term(fx, fy, cx, cy, ox, oy, acc)
+    for k in range(wc_ptr[s], wc_ptr[s + 1]):
+        fx = wc_fx[k]
+        fy = wc_fy[k]
+        if fx != 0.0 or fy != 0.0:
+            cnt += 1
+            cx, cy = wall_point(s, wc_w[k], d_x, d_y, d_r, w_x0, w_y0, w_x1, w_y1)
+            _add_term(fx, fy, cx, cy, ox, oy, acc)
+    return cnt
+
+
+@njit(cache=True, parallel=True)
+def _body_rows(D, C, W, P, WC, B, T, nslot, base, step):
+    # arrays out of their bundles first (see ``forces``: namedtuple fields in a prange body)
+    n = D.x.shape[0]
+    d_x = D.x
+    d_y = D.y
+    d_r = D.r
+    d_clump = D.clump
+    c_x = C.x
+    c_y = C.y
+    c_ptr = C.ptr
+    c_mem = C.mem
+    p_ptr = P.ptr
+    p_pj = P.pj
+    p_pi = P.pi
+    p_in_ptr = P.in_ptr
+    p_in_idx = P.in_idx
+    p_fx = P.fx
+    p_fy = P.fy
+    wc_ptr = WC.ptr
+    wc_w = WC.w
+    wc_fx = WC.fx
+    wc_fy = WC.fy
+    w_x0 = W.x0
+    w_y0 = W.y0
+    w_x1 = W.x1
+    w_y1 = W.y1
+    b_i = B.i
+    b_j = B.j
+    b_state = B.state
+    b_fx = B.fx
+    b_fy = B.fy
+    b_adj_ptr = B.adj_ptr
+    b_adj = B.adj
+    s_body = T.s_body
+    u_step = T.u_step
+    u_body = T.u_body
+    u_fx = T.u_fx
+    u_fy = T.u_fy
+    u_mxx = T.u_mxx
+    u_mxy = T.u_mxy
+    u_myx = T.u_myx
+    u_myy = T.u_myy
+    u_x = T.u_x
+    u_y = T.u_y
+    u_nc = T.u_nc
+    for k in prange(nslot):
+        bid = s_body[k]
+        acc = np.zeros(6)
+        cnt = 0
+        if bid < n:
+            ox = d_x[bid]
+            oy = d_y[bid]
+            cnt = _disc_sums(bid, -1, ox, oy, d_x, d_y, d_r, d_clump, p_ptr, p_pj, p_pi, p_in_ptr,
+                             p_in_idx, p_fx, p_fy, wc_ptr, wc_w, wc_fx, wc_fy, w_x0, w_y0, w_x1,
+                             w_y1, b_i, b_j, b_state, b_fx, b_fy, b_adj_ptr, b_adj,
+                             acc)  # fmt: skip
+        else:
+            cl = bid - n
+            ox = c_x[cl]
+            oy = c_y[cl]
+            for a in range(c_ptr[cl], c_ptr[cl + 1]):
+                cnt += _disc_sums(c_mem[a], cl, ox, oy, d_x, d_y, d_r, d_clump, p_ptr, p_pj, p_pi,
+                                  p_in_ptr, p_in_idx, p_fx, p_fy, wc_ptr, wc_w, wc_fx, wc_fy, w_x0,
+                                  w_y0, w_x1, w_y1, b_i, b_j, b_state, b_fx, b_fy, b_adj_ptr,
+                                  b_adj, acc)  # fmt: skip
+        r = base + k
+        u_step[r] = step
+        u_body[r] = bid
+        u_fx[r] = acc[0]
+        u_fy[r] = acc[1]
+        u_mxx[r] = acc[2]
+        u_mxy[r] = acc[3]
+        u_myx[r] = acc[4]
+        u_myy[r] = acc[5]
+        u_x[r] = ox
+        u_y[r] = oy
+        u_nc[r] = cnt
+
+
+@njit(cache=True)
+def write_body_taps(D, C, W, P, WC, B, T, iv, step):
+    """One ``ae_body_taps`` row per tapped body at this step; close the slots that reached
+    their end (W_max steps after the body's latest crack).
+
+    Row: the sums over every present contact of the body's member discs (contacts inside a
+    clump excluded) of the force F the body exerts [N] and of F_i (c_j - o_j) [N m], c the
+    contact point, o the body centre (disc centre, or clump centre) at this step.  The caller
+    guarantees room for ``iv[IV_NSLOT]`` rows (see ``process_cracks`` and the pre-step check).
+    """
+    nslot = iv[16]
+    if nslot == 0:
+        return
+    base = iv[17]
+    _body_rows(D, C, W, P, WC, B, T, nslot, base, step)
+    iv[17] = base + nslot
     k = 0
-    for e in range(nact):
-        if step - T.a_step0[e] < wmax:
-            if k != e:
-                T.a_crack[k] = T.a_crack[e]
-                T.a_source[k] = T.a_source[e]
-                T.a_other[k] = T.a_other[e]
-                T.a_step0[k] = T.a_step0[e]
-                T.a_pair[k] = T.a_pair[e]
-                T.a_bond[k] = T.a_bond[e]
-                T.a_rfx[k] = T.a_rfx[e]
-                T.a_rfy[k] = T.a_rfy[e]
+    for e in range(nslot):
+        bid = T.s_body[e]
+        if T.s_until[e] > step:
+            T.s_body[k] = bid
+            T.s_until[k] = T.s_until[e]
+            T.b_slot[bid] = k
             k += 1
-    iv[5] = k
+        else:
+            T.b_slot[bid] = -1
+    iv[16] = k
 
 
 def body_ids(d, clump):
