@@ -9,7 +9,9 @@ numbering and stay bit-identical: the summation order of the contact forces woul
   permutation of the clump ids;
 * each crack's two discs (and bodies, radii) swapped with probability 1/2;
 * cracks of one step put in a random order (a renumbering of the bonds), ``ae_taps.crack``
-  and ``tap_start`` remapped, and the rows of each crack shuffled.
+  and ``tap_start`` remapped, and the rows of each crack shuffled;
+* body-tap rows (layout 3): bodies renumbered, the rows of each step shuffled
+  (:func:`mcsflow.ae.synthetic.renumber_store`).
 
 Both stores are analysed in-process with the store's own ``[ae]`` rules; every catalog variable
 is compared (crack indices mapped back), floats to ``--rtol`` (default 1e-12) relative.
@@ -25,60 +27,16 @@ from pathlib import Path
 import numpy as np
 
 from mcsflow.ae.run import analyse_run
-from mcsflow.ae.store import open_group, read_rows
-from mcsflow.ae.synthetic import write_store
+from mcsflow.ae.store import open_group
+from mcsflow.ae.synthetic import renumber_store
 
 
 def renumber(src: Path, dst: Path, seed: int) -> np.ndarray:
     """Write the renumbered copy; returns new crack row -> old crack row."""
-    rng = np.random.default_rng(seed)
-    cr_ds = open_group(src, "cracks")
-    tp_ds = open_group(src, "ae_taps")
-    nc = int(cr_ds.sizes["crack"])
-    nt = int(tp_ds.sizes["tap"])
-    cr = read_rows(src, "cracks", list(cr_ds.data_vars), [(0, nc)])
-    tp = read_rows(src, "ae_taps", list(tp_ds.data_vars), [(0, nt)])
     spec = open_group(src, "specimen")
     n_disc = int(spec.sizes["disc"])
-    perm = rng.permutation(n_disc)
     n_clump = int(spec["clump"].values.max()) + 1
-    cperm = rng.permutation(max(n_clump, 1))
-
-    def pd(d: np.ndarray) -> np.ndarray:
-        return np.where(d >= 0, perm[np.clip(d, 0, n_disc - 1)], d)
-
-    def pb(b: np.ndarray) -> np.ndarray:
-        c = np.clip(b - n_disc, 0, max(n_clump - 1, 0))
-        return np.where(b >= n_disc, n_disc + cperm[c], pd(b))
-
-    order = np.lexsort((rng.random(nc), cr["step"]))  # new row k <- old row order[k]
-    new_of_old = np.empty(nc, np.int64)
-    new_of_old[order] = np.arange(nc)
-    out = {k: v[order].copy() for k, v in cr.items()}
-    swap = rng.random(nc) < 0.5
-    for a, b in (("disc_i", "disc_j"), ("body_i", "body_j"), ("radius_i", "radius_j")):
-        ai, bj = out[a].copy(), out[b].copy()
-        out[a], out[b] = np.where(swap, bj, ai), np.where(swap, ai, bj)
-    out["disc_i"], out["disc_j"] = pd(out["disc_i"]), pd(out["disc_j"])
-    out["body_i"], out["body_j"] = pb(out["body_i"]), pb(out["body_j"])
-    rows = []
-    for old in order.tolist():
-        s, c = int(cr["tap_start"][old]), int(cr["tap_count"][old])
-        rows.append(s + rng.permutation(c))
-    idx = np.concatenate(rows) if rows else np.zeros(0, np.int64)
-    taps = {k: v[idx].copy() for k, v in tp.items()}
-    taps["crack"] = new_of_old[taps["crack"]]
-    taps["source"], taps["other"] = pd(taps["source"]), pd(taps["other"])
-    taps["body"], taps["other_body"] = pb(taps["body"]), pb(taps["other_body"])
-    out["tap_count"] = cr["tap_count"][order].copy()
-    out["tap_start"] = np.concatenate([[0], np.cumsum(out["tap_count"])[:-1]]).astype(np.int64)
-    import zarr
-
-    ae = json.loads(zarr.open_group(str(src), mode="r").attrs["config"]).get("ae", {})
-    write_store(
-        dst, out, taps, int(tp_ds.attrs["window_max"]), float(tp_ds.attrs["timestep"]), ae=ae
-    )
-    return order
+    return renumber_store(src, dst, seed, n_disc, n_clump)
 
 
 def main() -> None:

@@ -10,6 +10,10 @@ medians compared.  Prints one JSON line.
 
 Usage: ``python benchmarks/bench_ae_taps.py STORE [--study workflows/typical_conditions.toml]
 [--scale 0.1] [--steps 1500] [--repeats 3] [--threads 2]``.
+
+``--run OUT_DIR``: instead, the whole run of the study (``mcsflow run`` through
+:func:`mcsflow.runner.start_run` on STORE's specimen, store written under OUT_DIR, to the stop
+rule), with taps on and off (set after the relaxation, which breaks no bond), interleaved.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ import statistics
 import time
 from pathlib import Path
 
-from mcsflow.config.study import load_study
+from mcsflow.config.study import Study, load_study
 from mcsflow.engine import Simulation
 from mcsflow.engine.kernels import layout as L
 from mcsflow.loading.checks import required_window_steps, set_timestep
@@ -43,11 +47,15 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=1500)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--run", type=Path, default=None, help="time whole runs, stores here")
     args = ap.parse_args()
     study = load_study(args.study)
     study = study.model_copy(
         update={"geometry": study.geometry.model_copy(update={"scale": args.scale})}
     )
+    if args.run is not None:
+        whole_runs(study, args.store, args.run, args.repeats)
+        return
     sim = build_simulation(load_specimen(args.store), study)
     set_timestep(study.engine, sim)
     table = table_from_config(study.materials, study.base_dir)
@@ -85,6 +93,38 @@ def main() -> None:
             "n_clumps": s.n_clumps,
             "window_max": wmax,
             "steps": args.steps,
+            "taps_s": on,
+            "no_taps_s": off,
+            "taps_all_s": times[True],
+            "no_taps_all_s": times[False],
+            "overhead": on / off - 1.0,
+            "share_of_wall_time": (on - off) / on,
+            "load_avg": os.getloadavg()[0],
+        }
+    )
+    print(json.dumps(out))
+
+
+def whole_runs(study: Study, specimen: Path, out_dir: Path, repeats: int) -> None:
+    """Wall time of the study's run with taps on and off (interleaved); one JSON line."""
+    from mcsflow.runner import start_run
+
+    times: dict[bool, list[float]] = {True: [], False: []}
+    out: dict[str, object] = {}
+    for _ in range(repeats):
+        for taps in (True, False):
+            key = "taps" if taps else "no_taps"
+            job = start_run(study, out_dir / f"{key}.zarr", specimen=specimen, overwrite=True)
+            job.sim._iv[L.IV_TAPS_ON] = 1 if taps else 0
+            t0 = time.perf_counter()
+            summary = job.run()
+            times[taps].append(time.perf_counter() - t0)
+            out[f"{key}_cracks"] = summary.cracks
+            out[f"{key}_steps"] = summary.steps
+            out[f"{key}_peak_stress_Pa"] = summary.peak_stress_Pa
+    on, off = statistics.median(times[True]), statistics.median(times[False])
+    out.update(
+        {
             "taps_s": on,
             "no_taps_s": off,
             "taps_all_s": times[True],

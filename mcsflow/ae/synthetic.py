@@ -1,8 +1,11 @@
-"""Synthetic run stores in the layout of ``docs/store-layout.md`` (``cracks`` + ``ae_taps``).
+"""Synthetic run stores in the layout of ``docs/store-layout.md`` (``cracks`` + ``ae_taps``,
+and ``ae_body_taps`` in layout 3), and transformed copies of real ones.
 
-For tests with known answers and for the benchmark; no engine involved.  Stores are written in
-layout 2 (body ids ``cracks.body_i/body_j``, ``ae_taps.body/other_body``, ``cracks.bond_energy``)
-unless ``layout=1`` asks for the older one without body ids.
+For tests with known answers and for the benchmarks; no engine involved.  Stores are written in
+layout 2 (body ids ``cracks.body_i/body_j``, ``ae_taps.body/other_body``, ``cracks.bond_energy``;
+per-contact taps at every offset) unless ``layout=1`` asks for the older one without body ids,
+or body taps are given (layout 3).  :func:`renumber_store` and :func:`move_store` copy a store
+with its discs renumbered, or the whole model rotated and translated.
 """
 
 from __future__ import annotations
@@ -184,12 +187,15 @@ def write_store(
     *,
     ae: dict[str, object] | None = None,
     chunk: int = 1 << 20,
+    body_taps: dict[str, np.ndarray] | None = None,
 ) -> None:
-    """Write a minimal run store: root attrs (with ``config.ae``), ``cracks`` and ``ae_taps``."""
+    """Write a minimal run store: root attrs (with ``config.ae``), ``cracks`` and ``ae_taps``
+    (and ``ae_body_taps`` when ``body_taps`` is given: layout 3)."""
     root = zarr.open_group(str(path), mode="w", zarr_format=3)
+    version = "3.0" if body_taps is not None else "2.0" if "body_i" in cracks else "1.0"
     root.attrs.update(
         {
-            "mcsflow_schema_version": "2.0" if "body_i" in cracks else "1.0",
+            "mcsflow_schema_version": version,
             "mcsflow_version": __version__,
             "config": json.dumps({"ae": ae or {}}),
             "package_versions": json.dumps({"numpy": np.__version__, "zarr": zarr.__version__}),
@@ -216,6 +222,16 @@ def write_store(
     ds_t.to_zarr(
         str(path), group="ae_taps", mode="w", zarr_format=3, consolidated=False, encoding=enc_t
     )
+    if body_taps is not None:
+        nb = int(body_taps["step"].shape[0])
+        ds_b = xr.Dataset({k: (("body_tap",), v) for k, v in body_taps.items()})
+        ds_b = apply_attrs(ds_b, "ae_body_taps", strict=False)
+        ds_b.attrs.update({"committed_rows": nb, "row_dim": "body_tap"})
+        enc_b = {k: {"chunks": (max(1, min(nb, chunk)),)} for k in body_taps}
+        ds_b.to_zarr(
+            str(path), group="ae_body_taps", mode="w", zarr_format=3, consolidated=False,
+            encoding=enc_b,
+        )  # fmt: skip
 
 
 def random_store(
@@ -310,3 +326,124 @@ def random_store(
         "tap_count": count,
     }
     write_store(path, cracks, taps, window_max, timestep, ae=ae)
+
+
+def _read_all(src: str | os.PathLike[str], group: str) -> dict[str, np.ndarray] | None:
+    from mcsflow.ae.store import open_group, read_rows
+
+    if not os.path.isfile(os.path.join(os.fspath(src), group, "zarr.json")):
+        return None
+    ds = open_group(src, group)
+    dim = {"cracks": "crack", "ae_taps": "tap", "ae_body_taps": "body_tap"}[group]
+    return read_rows(src, group, list(ds.data_vars), [(0, int(ds.sizes.get(dim, 0)))])
+
+
+def _store_meta(src: str | os.PathLike[str]) -> tuple[int, float, dict[str, object]]:
+    from mcsflow.ae.store import open_group
+
+    attrs = open_group(src, "ae_taps").attrs
+    raw = zarr.open_group(str(src), mode="r").attrs.get("config", "{}")
+    ae = json.loads(raw).get("ae", {}) if isinstance(raw, str) else {}
+    return int(attrs["window_max"]), float(attrs["timestep"]), ae
+
+
+def renumber_store(
+    src: str | os.PathLike[str],
+    dst: str | os.PathLike[str],
+    seed: int,
+    n_disc: int,
+    n_clump: int,
+) -> npt.NDArray[np.int64]:
+    """Copy a store (layout 2 or 3) with the model renumbered; returns new -> old crack row.
+
+    * disc ids: a random permutation of 0..n_disc-1 (walls, -1 - wall, unchanged);
+    * body ids: free discs follow their disc; crystal bodies (n_disc + clump) get a random
+      permutation of the clump ids;
+    * each crack's two discs (and bodies, radii) swapped with probability 1/2;
+    * cracks of one step put in a random order (a renumbering of the bonds), ``ae_taps.crack``
+      and ``tap_start`` remapped, and the rows of each crack shuffled;
+    * body-tap rows: bodies renumbered, rows of each step shuffled (step order kept).
+    """
+    rng = np.random.default_rng(seed)
+    cr = _read_all(src, "cracks")
+    tp = _read_all(src, "ae_taps")
+    bt = _read_all(src, "ae_body_taps")
+    assert cr is not None and tp is not None
+    nc = int(cr["step"].shape[0])
+    perm = rng.permutation(n_disc)
+    cperm = rng.permutation(max(n_clump, 1))
+
+    def pd(d: np.ndarray) -> np.ndarray:
+        return np.where(d >= 0, perm[np.clip(d, 0, n_disc - 1)], d)
+
+    def pb(b: np.ndarray) -> np.ndarray:
+        c = np.clip(b - n_disc, 0, max(n_clump - 1, 0))
+        return np.where(b >= n_disc, n_disc + cperm[c], pd(b))
+
+    order = np.lexsort((rng.random(nc), cr["step"]))  # new row k <- old row order[k]
+    new_of_old = np.empty(nc, np.int64)
+    new_of_old[order] = np.arange(nc)
+    out = {k: v[order].copy() for k, v in cr.items()}
+    swap = rng.random(nc) < 0.5
+    for a, b in (("disc_i", "disc_j"), ("body_i", "body_j"), ("radius_i", "radius_j")):
+        ai, bj = out[a].copy(), out[b].copy()
+        out[a], out[b] = np.where(swap, bj, ai), np.where(swap, ai, bj)
+    out["disc_i"], out["disc_j"] = pd(out["disc_i"]), pd(out["disc_j"])
+    out["body_i"], out["body_j"] = pb(out["body_i"]), pb(out["body_j"])
+    rows = []
+    for old in order.tolist():
+        s, c = int(cr["tap_start"][old]), int(cr["tap_count"][old])
+        rows.append(s + rng.permutation(c))
+    idx = np.concatenate(rows) if rows else np.zeros(0, np.int64)
+    taps = {k: v[idx].copy() for k, v in tp.items()}
+    taps["crack"] = new_of_old[taps["crack"]]
+    taps["source"], taps["other"] = pd(taps["source"]), pd(taps["other"])
+    taps["body"], taps["other_body"] = pb(taps["body"]), pb(taps["other_body"])
+    out["tap_count"] = cr["tap_count"][order].copy()
+    out["tap_start"] = np.concatenate([[0], np.cumsum(out["tap_count"])[:-1]]).astype(np.int64)
+    body = None
+    if bt is not None:
+        bo = np.lexsort((rng.random(bt["step"].shape[0]), bt["step"]))
+        body = {k: v[bo].copy() for k, v in bt.items()}
+        body["body"] = pb(body["body"])
+    wmax, dt, ae = _store_meta(src)
+    write_store(dst, out, taps, wmax, dt, ae=ae, body_taps=body)
+    return order
+
+
+def move_store(
+    src: str | os.PathLike[str],
+    dst: str | os.PathLike[str],
+    angle: float,
+    shift: tuple[float, float],
+) -> None:
+    """Copy a store (layout 2 or 3) with the whole model rotated by ``angle`` [rad] about the
+    origin and translated by ``shift`` [m]: points x -> Q x + shift, forces f -> Q f, first
+    moments T -> Q T Q^T."""
+    q = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    cr = _read_all(src, "cracks")
+    tp = _read_all(src, "ae_taps")
+    bt = _read_all(src, "ae_body_taps")
+    assert cr is not None and tp is not None
+
+    def vec(d: dict[str, np.ndarray], a: str, b: str, point: bool) -> None:
+        v = q @ np.stack([d[a], d[b]])
+        if point:
+            v += np.asarray(shift)[:, None]
+        d[a], d[b] = v[0].copy(), v[1].copy()
+
+    vec(cr, "x", "y", True)
+    vec(tp, "cx", "cy", True)
+    vec(tp, "fx", "fy", False)
+    vec(tp, "ref_fx", "ref_fy", False)
+    if bt is not None:
+        vec(bt, "x", "y", True)
+        vec(bt, "fx", "fy", False)
+        t = np.stack(
+            [np.stack([bt["mxx"], bt["mxy"]], -1), np.stack([bt["myx"], bt["myy"]], -1)], 1
+        )
+        t = q @ t @ q.T
+        bt["mxx"], bt["mxy"] = t[:, 0, 0].copy(), t[:, 0, 1].copy()
+        bt["myx"], bt["myy"] = t[:, 1, 0].copy(), t[:, 1, 1].copy()
+    wmax, dt, ae = _store_meta(src)
+    write_store(dst, cr, tp, wmax, dt, ae=ae, body_taps=bt)

@@ -33,7 +33,7 @@ def test_checkpoint_roundtrip_is_bitwise(store: RunStore, rng: np.random.Generat
     }
     store.cracks.append(rows("cracks", 0, 20))
     marks = store.checkpoint(42, state, {"peak_stress": 1.5e6, "stopped": None})
-    assert marks == {"history": 0, "cracks": 20, "ae_taps": 0}
+    assert marks == {"history": 0, "cracks": 20, "ae_taps": 0, "ae_body_taps": 0}
     ck = store.load_checkpoint()
     assert ck is not None and ck.step == 42 and ck.marks == marks
     assert ck.extra == {"peak_stress": 1.5e6, "stopped": None}

@@ -24,7 +24,7 @@ see :func:`body_of`).  When bonds break in a step the crack pass (serial, breaks
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from mcsflow.engine.kernels.contact_wall import closest_on_segment
 
@@ -408,9 +408,9 @@ def bond_strain_energy(fn, fs, m, kn, ks, rbar, thickness=1.0):
     return 0.5 * (fn**2 / (kn * area) + fs**2 / (ks * area) + m**2 / (kn * inert))
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _tap_rows(D, W, P, WC, B, T, nact, base, step):
-    # arrays out of their bundles first (see ``forces``: namedtuple fields in a prange body)
+    # serial: only the break step's contacts (tens of rows)
     d_x = D.x
     d_y = D.y
     d_r = D.r
@@ -443,7 +443,7 @@ def _tap_rows(D, W, P, WC, B, T, nact, base, step):
     t_cy = T.t_cy
     t_rfx = T.t_rfx
     t_rfy = T.t_rfy
-    for e in prange(nact):
+    for e in range(nact):
         s = a_source[e]
         o = a_other[e]
         fx, fy, cx, cy = contact_on_linked(s, o, a_pair[e], a_bond[e], d_x, d_y, d_r, p_fx, p_fy,
@@ -553,9 +553,10 @@ def _disc_sums(s, cl, ox, oy, d_x, d_y, d_r, d_clump, p_ptr, p_pj, p_pi, p_in_pt
     return cnt
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _body_rows(D, C, W, P, WC, B, T, nslot, base, step):
-    # arrays out of their bundles first (see ``forces``: namedtuple fields in a prange body)
+    # serial: a few hundred bodies of a few contacts each cost less than waking the thread
+    # pool once more per step on a loaded machine (and the order is fixed)
     n = D.x.shape[0]
     d_x = D.x
     d_y = D.y
@@ -599,9 +600,10 @@ def _body_rows(D, C, W, P, WC, B, T, nslot, base, step):
     u_x = T.u_x
     u_y = T.u_y
     u_nc = T.u_nc
-    for k in prange(nslot):
+    acc = np.zeros(6)
+    for k in range(nslot):
         bid = s_body[k]
-        acc = np.zeros(6)
+        acc[:] = 0.0
         cnt = 0
         if bid < n:
             ox = d_x[bid]
