@@ -36,6 +36,9 @@ from mcsflow.ae.magnitude import scalar_moment
 IntArray = npt.NDArray[np.int64]
 FloatArray = npt.NDArray[np.float64]
 
+#: a body-tap tensor with M0 at or below this share of the magnitude of its terms is 0
+RESOLUTION = 1e-12
+
 #: values of the catalog's ``truncated`` flag
 COMPLETE = 0
 CUT_BY_WINDOW_MAX = 1
@@ -171,16 +174,30 @@ def accumulate_body_tensors(
     with S = (fx, fy) the force the body exerts and T = (mxx, mxy, myx, myy) its first moment
     about the body centre o.  A step without a row holds the last one (counted in ``held``;
     ``steps_in`` counts the body-steps).  ``m`` has shape (ptr[-1], 4), row ptr[e] + t - t0[e].
+
+    Resolution: the body sums and the reference are sums of many terms, so a tensor whose
+    contacts did not change comes out as rounding noise, not 0.  At each step the magnitude
+    of what was summed is estimated from the references, Σ |F_ref| (|c - o| + |o - x0|) over
+    the joined bodies (o the body centre at its join), and a tensor with M0 at or below
+    :data:`RESOLUTION` times it is set to 0 (an event with only internal changes, such as a
+    pair whose one bond was its only contact, has M0 = 0 as with per-contact taps).
     """
     nk = eb_ev.shape[0]
     comp = np.zeros_like(m)
     ref = np.zeros((nk, 4))
     rcomp = np.zeros((nk, 4))
+    magk = np.zeros(nk)
+    mag = np.zeros(m.shape[0])
     for r in range(ref_eb.shape[0]):
         k = ref_eb[r]
         e = eb_ev[k]
         rx = ref_cx[r] - xc[e]
         ry = ref_cy[r] - yc[e]
+        lo = eb_lo[k]
+        bx = ox[lo] if lo < eb_hi[k] else xc[e]
+        by = oy[lo] if lo < eb_hi[k] else yc[e]
+        arm = np.hypot(ref_cx[r] - bx, ref_cy[r] - by) + np.hypot(bx - xc[e], by - yc[e])
+        magk[k] += np.hypot(ref_fx[r], ref_fy[r]) * arm
         # exerted reference force: minus the stored force on the source disc
         _add(ref, rcomp, k, 0, -ref_fx[r] * rx)
         _add(ref, rcomp, k, 1, -ref_fx[r] * ry)
@@ -216,10 +233,14 @@ def accumulate_body_tensors(
                 _add(m, comp, p, 2, vyx)
                 _add(m, comp, p, 3, vyy)
                 ncon[p] += ncontacts[i]
+                mag[p] += magk[k]
             held[e] += tnext - tk - 1
     for p in range(m.shape[0]):
         for q in range(4):
             m[p, q] += comp[p, q]
+        if _m0_at(m, p) <= RESOLUTION * mag[p]:
+            for q in range(4):
+                m[p, q] = 0.0
 
 
 @njit(cache=True, inline="always")

@@ -106,7 +106,8 @@ class EventOutput(ModelBuffers):
         nu, nslot = int(self._iv[L.IV_NBTAP]), int(self._iv[L.IV_NSLOT])
         need_u = max(int(self._iv[L.IV_NEED_U]), nu + nslot)
         new_u = cap_u
-        while new_u < 2 * need_u or new_u - nu < 64 * nslot:
+        room = min(64 * nslot, max(16 * nslot, 1 << 20))  # steps of rows between collections
+        while new_u < 2 * need_u or new_u - nu < room:
             new_u *= 2
         for k in t:
             if k[0] in "sb":

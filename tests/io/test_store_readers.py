@@ -17,7 +17,7 @@ from mcsflow.io import RunStore, list_groups, open_group, open_run, run_config, 
 
 def test_fresh_store_opens_with_root_attrs(store: RunStore) -> None:
     tree = open_run(store.path)
-    assert tree.attrs["mcsflow_schema_version"] == "2.0"  # layout 2.0: body ids, body-wide taps
+    assert tree.attrs["mcsflow_schema_version"] == "3.0"  # layout 3.0: body ids, body taps
     assert tree.attrs["seed"] == 7
     assert tree.attrs["complete"] is False
     assert tree.attrs["scale"] == 0.1
