@@ -26,6 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
+from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.kernels.contact_wall import closest_on_segment
 
 
@@ -305,11 +306,11 @@ def open_body_tap(bid, step, T, iv):
     """Tap body ``bid`` from ``step`` to ``step`` + W_max (a slot; an open one is extended)."""
     k = T.b_slot[bid]
     if k < 0:
-        k = iv[16]
+        k = iv[L.IV_NSLOT]
         T.s_body[k] = bid
         T.b_slot[bid] = k
-        iv[16] = k + 1
-    T.s_until[k] = step + iv[15]
+        iv[L.IV_NSLOT] = k + 1
+    T.s_until[k] = step + iv[L.IV_WMAX]
 
 
 @njit(cache=True)
@@ -342,10 +343,10 @@ def process_cracks(D, C, W, P, WC, B, T, iv, nb, nchunk, chunk_breaks, step, p):
     cap_c = T.c_step.shape[0]
     cap_a = T.a_crack.shape[0]
     # body-tap rows of this step: every open slot plus (at most) two new ones per crack
-    need_u = iv[17] + iv[16] + 2 * ncr if taps_on else 0
+    need_u = iv[L.IV_NBTAP] + iv[L.IV_NSLOT] + 2 * ncr if taps_on else 0
     if iv[3] + ncr > cap_c or iv[5] + need > cap_a or need_u > T.u_step.shape[0]:
         iv[13] = max(iv[3] + ncr, iv[5] + need)
-        iv[18] = need_u
+        iv[L.IV_NEED_U] = need_u
         return max(iv[13], 1)
     for c in range(nchunk):
         if chunk_breaks[c] == 0:
@@ -645,12 +646,12 @@ def write_body_taps(D, C, W, P, WC, B, T, iv, step):
     contact point, o the body centre (disc centre, or clump centre) at this step.  The caller
     guarantees room for ``iv[IV_NSLOT]`` rows (see ``process_cracks`` and the pre-step check).
     """
-    nslot = iv[16]
+    nslot = iv[L.IV_NSLOT]
     if nslot == 0:
         return
-    base = iv[17]
+    base = iv[L.IV_NBTAP]
     _body_rows(D, C, W, P, WC, B, T, nslot, base, step)
-    iv[17] = base + nslot
+    iv[L.IV_NBTAP] = base + nslot
     k = 0
     for e in range(nslot):
         bid = T.s_body[e]
@@ -661,7 +662,7 @@ def write_body_taps(D, C, W, P, WC, B, T, iv, step):
             k += 1
         else:
             T.b_slot[bid] = -1
-    iv[16] = k
+    iv[L.IV_NSLOT] = k
 
 
 def body_ids(d, clump):
