@@ -6,7 +6,8 @@ Workload: a specimen (the ``specimen`` group of a store written by ``mcsflow gen
 ``--weaken`` and the platens moving at ``--speed`` m/s each, so that cracks form continuously.
 After ``--prerun`` steps the state is checkpointed; ``--steps`` steps are then timed from it
 with taps on and off, interleaved within each repeat (the machine's load drifts), and the
-medians compared.  Prints one JSON line.
+medians compared (wall time, and the process's CPU time, which other jobs on the machine
+disturb less).  Prints one JSON line.
 
 Usage: ``python benchmarks/bench_ae_taps.py STORE [--study workflows/typical_conditions.toml]
 [--scale 0.1] [--steps 1500] [--repeats 3] [--threads 2]``.
@@ -73,16 +74,18 @@ def main() -> None:
     sim.drain_taps(final=False)
     ck = sim.get_state()
     times: dict[bool, list[float]] = {True: [], False: []}
-    out: dict[str, float | int | str] = {}
+    cpu: dict[bool, list[float]] = {True: [], False: []}
+    out: dict[str, float | int | str | list[float]] = {}
     for _ in range(args.repeats):
         for taps in (True, False):
             d = {k: v.copy() for k, v in ck.items()}
             d["engine.iv"][L.IV_TAPS_ON] = 1 if taps else 0
             run = Simulation.from_state(d, sim.table, threads=args.threads)
             c0 = sum(run.crack_counts())
-            t0 = time.perf_counter()
+            t0, u0 = time.perf_counter(), time.process_time()
             run.run(args.steps)
             times[taps].append(time.perf_counter() - t0)
+            cpu[taps].append(time.process_time() - u0)
             key = "taps" if taps else "no_taps"
             out[f"{key}_cracks"] = sum(run.crack_counts()) - c0
             out[f"{key}_tap_rows"] = int(run.drain_taps(final=True)["crack"].size)
@@ -99,6 +102,9 @@ def main() -> None:
             "no_taps_all_s": times[False],
             "overhead": on / off - 1.0,
             "share_of_wall_time": (on - off) / on,
+            "taps_cpu_s": statistics.median(cpu[True]),
+            "no_taps_cpu_s": statistics.median(cpu[False]),
+            "cpu_overhead": statistics.median(cpu[True]) / statistics.median(cpu[False]) - 1.0,
             "load_avg": os.getloadavg()[0],
         }
     )

@@ -24,7 +24,7 @@ see :func:`body_of`).  When bonds break in a step the crack pass (serial, breaks
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.kernels.contact_wall import closest_on_segment
@@ -476,88 +476,12 @@ def write_taps(D, W, P, WC, B, T, iv, step):
     iv[5] = 0
 
 
-@njit(cache=True, inline="always")
-def _add_term(fx, fy, cx, cy, ox, oy, acc):
-    """acc += the exerted force (-fx, -fy) [N] at (cx, cy) [m]: S and T about (ox, oy)."""
-    rx = cx - ox
-    ry = cy - oy
-    acc[0] -= fx
-    acc[1] -= fy
-    acc[2] -= fx * rx
-    acc[3] -= fx * ry
-    acc[4] -= fy * rx
-    acc[5] -= fy * ry
-
-
-@njit(cache=True)
-def _disc_sums(s, cl, ox, oy, d_x, d_y, d_r, d_clump, p_ptr, p_pj, p_pi, p_in_ptr, p_in_idx, p_fx,
-               p_fy, wc_ptr, wc_w, wc_fx, wc_fy, w_x0, w_y0, w_x1, w_y1, b_i, b_j, b_state, b_fx,
-               b_fy, b_adj_ptr, b_adj, acc):  # fmt: skip
-    """Add the contacts of member disc s (of clump ``cl``, -1: a free disc) to ``acc``.
-
-    Linear parts of the listed pairs, intact bonds and wall contacts, each with the force on s
-    (the kernels store a pair's and a bond's force on its second disc) at the contact point;
-    pairs and bonds inside the clump are skipped.  Returns the number of contacts: touching
-    pairs, intact bonds between discs not touching, wall contacts with a force.
-    """
-    cnt = 0
-    for side in range(2):
-        ka = p_ptr[s] if side == 0 else p_in_ptr[s]
-        kb = p_ptr[s + 1] if side == 0 else p_in_ptr[s + 1]
-        for a in range(ka, kb):
-            k = a if side == 0 else p_in_idx[a]
-            o = p_pj[k] if side == 0 else p_pi[k]
-            if cl >= 0 and d_clump[o] == cl:
-                continue
-            dx = d_x[o] - d_x[s]
-            dy = d_y[o] - d_y[s]
-            rs = d_r[o] + d_r[s]
-            if dx * dx + dy * dy < rs * rs:
-                cnt += 1
-            fx = p_fx[k]
-            fy = p_fy[k]
-            if fx != 0.0 or fy != 0.0:
-                cx, cy = pair_point(min(s, o), max(s, o), d_x, d_y, d_r)
-                if side == 0:  # s is the pair's first disc
-                    fx = -fx
-                    fy = -fy
-                _add_term(fx, fy, cx, cy, ox, oy, acc)
-    for a in range(b_adj_ptr[s], b_adj_ptr[s + 1]):
-        b = b_adj[a]
-        first = b >= 0  # s is the bond's first disc
-        if not first:
-            b = -1 - b
-        if b_state[b] != 3:
-            continue
-        o = b_j[b] if first else b_i[b]
-        if cl >= 0 and d_clump[o] == cl:
-            continue
-        dx = d_x[o] - d_x[s]
-        dy = d_y[o] - d_y[s]
-        rs = d_r[o] + d_r[s]
-        if dx * dx + dy * dy >= rs * rs:
-            cnt += 1
-        fx = b_fx[b]
-        fy = b_fy[b]
-        if first:
-            fx = -fx
-            fy = -fy
-        cx, cy = pair_point(min(s, o), max(s, o), d_x, d_y, d_r)
-        _add_term(fx, fy, cx, cy, ox, oy, acc)
-    for k in range(wc_ptr[s], wc_ptr[s + 1]):
-        fx = wc_fx[k]
-        fy = wc_fy[k]
-        if fx != 0.0 or fy != 0.0:
-            cnt += 1
-            cx, cy = wall_point(s, wc_w[k], d_x, d_y, d_r, w_x0, w_y0, w_x1, w_y1)
-            _add_term(fx, fy, cx, cy, ox, oy, acc)
-    return cnt
-
-
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _body_rows(D, C, W, P, WC, B, T, nslot, base, step):
-    # serial: a few hundred bodies of a few contacts each cost less than waking the thread
-    # pool once more per step on a loaded machine (and the order is fixed)
+    """One body-tap row per slot (see :func:`write_body_taps`); slots in parallel, each body
+    summed in a fixed order (its member discs; per disc: pairs where it is first, pairs where it
+    is second, bonds, walls), so the rows do not depend on the thread count."""
+    # arrays out of their bundles first (see ``forces``: namedtuple fields in a prange body)
     n = D.x.shape[0]
     d_x = D.x
     d_y = D.y
@@ -601,36 +525,108 @@ def _body_rows(D, C, W, P, WC, B, T, nslot, base, step):
     u_x = T.u_x
     u_y = T.u_y
     u_nc = T.u_nc
-    acc = np.zeros(6)
-    for k in range(nslot):
+    for k in prange(nslot):
         bid = s_body[k]
-        acc[:] = 0.0
-        cnt = 0
         if bid < n:
+            cl = -1
+            a0 = 0
+            a1 = 1
             ox = d_x[bid]
             oy = d_y[bid]
-            cnt = _disc_sums(bid, -1, ox, oy, d_x, d_y, d_r, d_clump, p_ptr, p_pj, p_pi, p_in_ptr,
-                             p_in_idx, p_fx, p_fy, wc_ptr, wc_w, wc_fx, wc_fy, w_x0, w_y0, w_x1,
-                             w_y1, b_i, b_j, b_state, b_fx, b_fy, b_adj_ptr, b_adj,
-                             acc)  # fmt: skip
         else:
             cl = bid - n
+            a0 = c_ptr[cl]
+            a1 = c_ptr[cl + 1]
             ox = c_x[cl]
             oy = c_y[cl]
-            for a in range(c_ptr[cl], c_ptr[cl + 1]):
-                cnt += _disc_sums(c_mem[a], cl, ox, oy, d_x, d_y, d_r, d_clump, p_ptr, p_pj, p_pi,
-                                  p_in_ptr, p_in_idx, p_fx, p_fy, wc_ptr, wc_w, wc_fx, wc_fy, w_x0,
-                                  w_y0, w_x1, w_y1, b_i, b_j, b_state, b_fx, b_fy, b_adj_ptr,
-                                  b_adj, acc)  # fmt: skip
+        # force on the member disc from each contact, then minus (exerted) at the end
+        sx = 0.0
+        sy = 0.0
+        txx = 0.0
+        txy = 0.0
+        tyx = 0.0
+        tyy = 0.0
+        cnt = 0
+        for a in range(a0, a1):
+            s = bid if cl < 0 else c_mem[a]
+            for side in range(2):
+                ka = p_ptr[s] if side == 0 else p_in_ptr[s]
+                kb = p_ptr[s + 1] if side == 0 else p_in_ptr[s + 1]
+                for q in range(ka, kb):
+                    kk = q if side == 0 else p_in_idx[q]
+                    fx = p_fx[kk]
+                    fy = p_fy[kk]
+                    if fx == 0.0 and fy == 0.0:
+                        continue
+                    o = p_pj[kk] if side == 0 else p_pi[kk]
+                    if cl >= 0 and d_clump[o] == cl:
+                        continue
+                    if side == 0:  # the kernels store a pair's force on its second disc
+                        fx = -fx
+                        fy = -fy
+                    cx, cy = pair_point(min(s, o), max(s, o), d_x, d_y, d_r)
+                    rx = cx - ox
+                    ry = cy - oy
+                    sx += fx
+                    sy += fy
+                    txx += fx * rx
+                    txy += fx * ry
+                    tyx += fy * rx
+                    tyy += fy * ry
+                    cnt += 1
+            for q in range(b_adj_ptr[s], b_adj_ptr[s + 1]):
+                bb = b_adj[q]
+                first = bb >= 0  # s is the bond's first disc
+                if not first:
+                    bb = -1 - bb
+                if b_state[bb] != 3:
+                    continue
+                o = b_j[bb] if first else b_i[bb]
+                if cl >= 0 and d_clump[o] == cl:
+                    continue
+                fx = b_fx[bb]
+                fy = b_fy[bb]
+                if first:
+                    fx = -fx
+                    fy = -fy
+                dx = d_x[o] - d_x[s]
+                dy = d_y[o] - d_y[s]
+                rr = d_r[o] + d_r[s]
+                if dx * dx + dy * dy >= rr * rr:
+                    cnt += 1  # a bonded pair apart (in contact: counted with its linear part)
+                cx, cy = pair_point(min(s, o), max(s, o), d_x, d_y, d_r)
+                rx = cx - ox
+                ry = cy - oy
+                sx += fx
+                sy += fy
+                txx += fx * rx
+                txy += fx * ry
+                tyx += fy * rx
+                tyy += fy * ry
+            for q in range(wc_ptr[s], wc_ptr[s + 1]):
+                fx = wc_fx[q]
+                fy = wc_fy[q]
+                if fx == 0.0 and fy == 0.0:
+                    continue
+                cx, cy = wall_point(s, wc_w[q], d_x, d_y, d_r, w_x0, w_y0, w_x1, w_y1)
+                rx = cx - ox
+                ry = cy - oy
+                sx += fx
+                sy += fy
+                txx += fx * rx
+                txy += fx * ry
+                tyx += fy * rx
+                tyy += fy * ry
+                cnt += 1
         r = base + k
         u_step[r] = step
         u_body[r] = bid
-        u_fx[r] = acc[0]
-        u_fy[r] = acc[1]
-        u_mxx[r] = acc[2]
-        u_mxy[r] = acc[3]
-        u_myx[r] = acc[4]
-        u_myy[r] = acc[5]
+        u_fx[r] = -sx
+        u_fy[r] = -sy
+        u_mxx[r] = -txx
+        u_mxy[r] = -txy
+        u_myx[r] = -tyx
+        u_myy[r] = -tyy
         u_x[r] = ox
         u_y[r] = oy
         u_nc[r] = cnt
