@@ -273,3 +273,16 @@ def test_gap_closed_during_the_window_is_tapped(table: MaterialTable) -> None:
         _close(got, want[t], np.abs(want[t]) + 1e-3 * np.abs(want[t][:2]).max())
     assert not np.any(bt["body"] == 2)  # disc 2 is not a source body
     assert math.isfinite(float(bt["mxx"][b0][-1]))
+
+
+def test_body_rows_do_not_depend_on_the_thread_count(table: MaterialTable) -> None:
+    """The body taps are summed body by body in a fixed order: 1 and 2 threads give the same
+    rows bit for bit."""
+    one = bonded_specimen(table, window_max=15, threads=1)
+    two = bonded_specimen(table, window_max=15, threads=2)
+    one.run(700)
+    two.run(700)
+    a, b = one.drain_body_taps(), two.drain_body_taps()
+    assert a["step"].size > 100
+    for k in a:
+        assert np.array_equal(a[k], b[k]), k
