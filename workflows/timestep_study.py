@@ -82,9 +82,9 @@ def make_states(
         if "cracked" not in which:
             np.savez(paths["bonded"], **states["bonded"])
             return states
-        test.start()
         peak, t0 = 0.0, time.perf_counter()
         while True:
+            test.drive(sim.step, 500)  # the platen ramp, then full speed
             sim.run(500)
             sim.drain_cracks()
             sim.drain_taps()

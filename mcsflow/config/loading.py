@@ -18,6 +18,14 @@ class LoadingConfig(Section):
         gt=0.0,
         description="speed of each platen toward the other [m/s] (PFC studies: about 0.05)",
     )
+    platen_ramp_strain: float = Field(
+        5.0e-4,
+        ge=0.0,
+        description="the platens accelerate from rest to platen_speed along a half-cosine over "
+        "the time in which full speed would compress the specimen by this axial strain [1] "
+        "(0: full speed at once). Scale-free: at the default speed 5e-4 is about five P-wave "
+        "crossings of the specimen, which keeps the start from ringing",
+    )
     stop_fraction: float = Field(
         0.7, gt=0.0, lt=1.0, description="stop after the peak when stress < this * peak [1]"
     )

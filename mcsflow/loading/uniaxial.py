@@ -2,6 +2,13 @@
 
 Protocol: the vessel's side walls are removed, the specimen relaxes for ``relax_steps``, then the
 top and bottom platens (walls) move toward each other at ``platen_speed`` each; the sides are free.
+The platens start from rest and reach full speed along a half-cosine ramp,
+v(t) = v (1 − cos(π t / t_r)) / 2 for t < t_r, with t_r = ``platen_ramp_strain`` · g0 / (2 v): a
+sudden start sends a stress wave that rings to the peak (about ±0.05 MPa, period ≈ 1e-4 in
+strain, at scale 1), a ramp over several of its periods does not excite it. The velocity is held
+for each block of ``output.history_every`` steps at the ramp's value at the block's midpoint
+(:meth:`UniaxialTest.drive`), so the ramp is a function of the step alone and a resumed run
+repeats it exactly.
 
 Probes (per unit thickness t):
 - axial stress σ = ½ (|F_top,y| + |F_bottom,y|) / (w t) [Pa], compression positive, with w the
@@ -21,6 +28,7 @@ and ε_p.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,6 +117,8 @@ class UniaxialTest:
         self.sides = sides
         self.gap0 = 0.0
         self.width0 = 0.0
+        self.step0 = -1  # step at which loading started (-1: not started)
+        self.ramp_steps = 0  # t_r / dt [steps]; 0: full speed at once
 
     # ------------------------------------------------------------------ state
     def _gap(self) -> float:
@@ -126,22 +136,48 @@ class UniaxialTest:
             sim.run(self.cfg.relax_steps)
         self.gap0 = self._gap()
         self.width0 = specimen_width(sim)
-        self.start()
+        self.step0 = sim.step
+        t_ramp = self.cfg.platen_ramp_strain * self.gap0 / (2.0 * self.cfg.platen_speed)
+        self.ramp_steps = math.ceil(t_ramp / sim.dt) if t_ramp > 0 else 0
+        self.drive(sim.step, 1)
 
-    def start(self) -> None:
-        """Set the platen velocities (bottom up, top down)."""
+    def speed_at(self, step: float) -> float:
+        """Platen speed [m/s] of the ramp at ``step`` (a real number of steps)."""
         v = self.cfg.platen_speed
+        if self.step0 < 0:
+            return 0.0
+        if self.ramp_steps <= 0:
+            return v
+        u = (step - self.step0) / self.ramp_steps
+        if u >= 1.0:
+            return v
+        return 0.5 * v * (1.0 - math.cos(math.pi * max(u, 0.0)))
+
+    def drive(self, step: int, n: int) -> None:
+        """Set the platen velocities (bottom up, top down) for the block of ``n`` steps that
+        starts after ``step``: the ramp's speed at the block's midpoint."""
+        v = self.speed_at(step + 0.5 * n)
         self.sim.set_wall_velocity(self.bottom, 0.0, v)
         self.sim.set_wall_velocity(self.top, 0.0, -v)
 
     def state(self) -> dict[str, float]:
         """Reference values to checkpoint (restored by :meth:`restore`)."""
-        return {"gap0": self.gap0, "width0": self.width0}
+        return {
+            "gap0": self.gap0,
+            "width0": self.width0,
+            "step0": self.step0,
+            "ramp_steps": self.ramp_steps,
+        }
 
     def restore(self, values: dict[str, float]) -> None:
-        """Restore the reference gap and width after a resume (velocities are engine state)."""
+        """Restore the reference gap, width and ramp after a resume (the velocities are engine
+        state; a checkpoint without a ramp resumes at full speed, as it was written)."""
         self.gap0 = float(values["gap0"])
         self.width0 = float(values["width0"])
+        self.step0 = int(values.get("step0", -1))
+        self.ramp_steps = int(values.get("ramp_steps", 0))
+        if self.step0 < 0:  # written before ramps existed: the platens already run at full speed
+            self.step0 = 0
 
     # ------------------------------------------------------------------ probes
     def probe(self, *, energies: bool = True) -> Probe:

@@ -88,7 +88,9 @@ def test_lattice_modulus_and_poisson_ratio() -> None:
     e_star, kappa = table[0].emod, table[0].kratio
     assert table[0].friction == 0.7 and table["wall"].friction == 0.0
     sim, loose = _lattice(table)
-    cfg = LoadingConfig(platen_speed=0.0025, relax_steps=0, strain_limit=0.01)
+    cfg = LoadingConfig(
+        platen_speed=0.0025, platen_ramp_strain=0.0, relax_steps=0, strain_limit=0.01
+    )
     test = UniaxialTest(sim, cfg, bottom=0, top=1)
     test.prepare()
     assert test.width0 == pytest.approx(N * 2.0 * R + 2.0 * R, rel=1e-12)
