@@ -10,7 +10,9 @@ The model's structure is used in two ways:
    is fitted per *group* (specimen scale, shape parameters), because the size effect and the
    shape parameters move the level of the response but, to first order, not its exponents. A
    step solves the weighted linear least-squares problem ``min ||W (ln T - c - J x)||`` in a
-   box trust region around the current point (:func:`scipy.optimize.lsq_linear`). Each
+   box trust region around the current point (:func:`scipy.optimize.lsq_linear`); while only
+   one point has been measured, ``J`` is the prior's alone and the search takes ``first_step``
+   (half) of that step, a damped first step that cannot overshoot as far. Each
    evaluation uses the same specimen seeds (common random numbers), so the differences between
    evaluations that fit ``J`` carry far less noise than the members' spread.
 
@@ -83,6 +85,7 @@ class SearchConfig:
     tol: float = 0.03
     max_evals: Sequence[int] = (4,)
     trust: float = math.log(2.0)  # largest step of a log scaling per iteration
+    first_step: float = 0.5  # fraction taken of a step that rests on the prior Jacobian alone
     min_step: float = 0.005  # a proposed step below this means the scalings have converged
     prior: dict[str, dict[str, float]] = field(default_factory=lambda: dict(PRIOR_JACOBIAN))
     prior_sd: float = 0.5  # std of the prior on each Jacobian entry
@@ -317,6 +320,11 @@ class _Search:
             new = self.model.step(rec.group, self.x, self.weights)
             if np.max(np.abs(new - self.x)) < cfg.min_step:
                 return "scalings converged; the rest is out of their reach"
+            if len({tuple(r.x) for r in self.records}) == 1:
+                # one point measured: J is the prior's alone (measured on another specimen), a
+                # full step can overshoot (on a 720-disc specimen it took sigma_p from -17 % to
+                # +27 % of its target): go part of the way, then refit J on two points
+                new = self.x + cfg.first_step * (new - self.x)
             self.x = new
         return "evaluation budget of the level used up"
 

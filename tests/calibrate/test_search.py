@@ -74,7 +74,9 @@ def test_fitted_jacobian_learns_the_strength_column(rng: np.random.Generator) ->
     ev = make_objective(
         rng, noise=0.002, offsets=[exact_offsets() - J_TRUE @ np.array([0.4, -0.3])]
     )
-    res = search(SearchConfig(targets=TARGETS, tol=0.005, max_evals=(6,)), ev)
+    # full first steps: this test isolates the fit of J from the damped first step (which puts
+    # the first two points closer together and so pins the strength column less after 3-4 points)
+    res = search(SearchConfig(targets=TARGETS, tol=0.005, max_evals=(6,), first_step=1.0), ev)
     # the prior says strength does not move E (0.0) and moves sigma_p by 1.0; the data say 0.08
     # and 0.92: after a few evaluations the fit is closer to the truth than the prior was
     assert abs(res.jacobian[1, 1] - 0.08) < 0.06
@@ -119,3 +121,32 @@ def test_shape_stage_finds_the_known_optimum(rng: np.random.Generator) -> None:
     assert any(r.phase == "shape" for r in res.records)
     assert res.best.theta[0] == pytest.approx(0.30, abs=0.08)
     assert res.converged, res.message
+
+
+def test_damped_first_step_survives_a_prior_of_the_wrong_sign() -> None:
+    """A specimen on which stiffer means stronger (d ln sigma_p / d ln E* = +0.35, the prior
+    says -0.26), starting 17 % weak and 35 % soft: the response of a 720-disc specimen, whose
+    full first step took sigma_p from -17 % to +27 %. The synthetic model (no noise) repeats that
+    overshoot with a full step (+31 %); half the step moves both targets toward the lab."""
+    targets = {"peak_stress": 4.61e6, "modulus": 1.32e9}
+    jac = np.array([[0.35, 1.0], [0.975, 0.0]])
+    start = np.log([0.83 * 4.61e6, 0.65 * 1.32e9])
+
+    def evaluate(level: int, scal: dict[str, float], shape: dict[str, float], index: int):
+        y = np.exp(start + jac @ np.log([scal["stiffness"], scal["strength"]]))
+        return Observation(
+            mean=dict(zip(targets, y, strict=True)),
+            std={k: 0.02 * v for k, v in zip(targets, y, strict=True)},
+            n=2,
+        )
+
+    def first_two(first_step: float) -> list[dict[str, float]]:
+        cfg = SearchConfig(targets=targets, tol=0.01, max_evals=(2,), first_step=first_step)
+        recs = search(cfg, evaluate).records
+        return [{k: abs(r.obs.mean[k] / v - 1) for k, v in targets.items()} for r in recs]
+
+    before, full = first_two(1.0)
+    assert full["peak_stress"] > before["peak_stress"]  # the premise: a full step overshoots
+    before, damped = first_two(0.5)
+    assert damped["peak_stress"] < before["peak_stress"]
+    assert damped["modulus"] < before["modulus"]
