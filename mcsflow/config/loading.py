@@ -23,8 +23,8 @@ class LoadingConfig(Section):
         ge=0.0,
         description="the platens accelerate from rest to platen_speed along a half-cosine over "
         "the time in which full speed would compress the specimen by this axial strain [1] "
-        "(0: full speed at once). Scale-free: at the default speed 5e-4 is about five P-wave "
-        "crossings of the specimen, which keeps the start from ringing",
+        "(0: full speed at once). Scale-free; 5e-4 spans about four periods of the stress wave "
+        "that a sudden start rings with (0.125 per mille in strain): docs/run.md",
     )
     stop_fraction: float = Field(
         0.7, gt=0.0, lt=1.0, description="stop after the peak when stress < this * peak [1]"
