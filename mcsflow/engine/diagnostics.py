@@ -14,6 +14,7 @@ import numpy.typing as npt
 
 from mcsflow.engine.buffers import ModelBuffers
 from mcsflow.engine.kernels import layout as L
+from mcsflow.engine.kernels import measures
 from mcsflow.engine.state import BOND_INTACT
 
 F64 = npt.NDArray[np.float64]
@@ -36,18 +37,14 @@ class Diagnostics(ModelBuffers):
     def contact_counts(self, *, walls: bool = True) -> I64:
         """Contacts per disc (n,): touching discs or intact bonds (counted once), + walls."""
         s = self.state
-        n = s.n_discs
-        i, j, touch, _ = self._touching_pairs()
-        ib = s.bond_state == BOND_INTACT
-        keys = np.concatenate([i[touch] * n + j[touch], s.bond_i[ib] * n + s.bond_j[ib]])
-        keys = np.unique(keys)
-        cnt = np.bincount(keys // n, minlength=n) + np.bincount(keys % n, minlength=n)
-        if walls:
-            nwc = int(self._iv[L.IV_NWC])
-            fx, fy = self._wc["fx"][:nwc], self._wc["fy"][:nwc]
-            d = self._wc["d"][:nwc][(fx != 0) | (fy != 0)]
-            cnt = cnt + np.bincount(d, minlength=n)
-        return cnt.astype(np.int64)
+        out = np.empty(s.n_discs, dtype=np.int64)
+        nwc = int(self._iv[L.IV_NWC])
+        measures.contact_counts(
+            s.x, s.y, s.radius, self._pairs["pi"], self._pairs["pj"], int(self._iv[L.IV_NPAIRS]),
+            s.bond_i, s.bond_j, s.bond_state, self._badj_ptr, self._badj, self._wc["d"],
+            self._wc["fx"], self._wc["fy"], nwc, walls, out,
+        )  # fmt: skip
+        return out
 
     def kinetic_energy(self, *, synchronous: bool = False) -> float:
         """Translational + rotational kinetic energy [J per m].
@@ -89,33 +86,18 @@ class Diagnostics(ModelBuffers):
         return float(e)
 
     def strain_energy(self) -> float:
-        """Elastic energy in linear springs, wall springs and bonds [J per m]."""
+        """Elastic energy in linear springs, wall springs and bonds [J per m] (one compiled
+        pass, :func:`mcsflow.engine.kernels.measures.strain_energy`)."""
         s = self.state
         p = int(self._iv[L.IV_PARITY])
-        i, j, touch, ov = self._touching_pairs()
-        cls = s.material[i] + s.material[j]
-        emod, kr = self.table.column("emod")[cls], self.table.column("kratio")[cls]
-        ri, rj = s.radius[i], s.radius[j]
-        kn = 2.0 * np.minimum(ri, rj) * emod / (ri + rj)
-        fs = self._pairs["fs"][p, : i.shape[0]]
-        e = 0.5 * np.sum(np.where(touch, kn * ov**2 + fs**2 * kr / kn, 0.0))
-        nwc = int(self._iv[L.IV_NWC])
-        if nwc:
-            knw = 2.0 * self.table.column("emod")[3]
-            ksw = knw / self.table.column("kratio")[3]
-            fx, fy = self._wc["fx"][:nwc], self._wc["fy"][:nwc]
-            fsw = self._wc["fs"][p, :nwc]
-            fnw2 = np.maximum(fx**2 + fy**2 - fsw**2, 0.0)
-            e += 0.5 * np.sum(np.where((fx != 0) | (fy != 0), fnw2 / knw + fsw**2 / ksw, 0.0))
-        ib = s.bond_state == BOND_INTACT
-        if np.any(ib):
-            rb = s.bond_rbar[ib]
-            area, inert = 2.0 * rb, (2.0 / 3.0) * rb**3
-            fn = self._bond_hist["fn"][p][ib]
-            fsb = self._bond_hist["fs"][p][ib]
-            mb = self._bond_hist["m"][p][ib]
-            knb, ksb = s.bond_kn[ib], s.bond_ks[ib]
-            e += 0.5 * np.sum(fn**2 / (knb * area) + fsb**2 / (ksb * area) + mb**2 / (knb * inert))
+        h = self._bond_hist
+        e = measures.strain_energy(
+            s.x, s.y, s.radius, s.material, self._pairs["pi"], self._pairs["pj"],
+            self._pairs["fs"][p], int(self._iv[L.IV_NPAIRS]), self.table.column("emod"),
+            self.table.column("kratio"), self._wc["fx"], self._wc["fy"], self._wc["fs"][p],
+            int(self._iv[L.IV_NWC]), s.bond_state, s.bond_rbar, s.bond_kn, s.bond_ks,
+            h["fn"][p], h["fs"][p], h["m"][p], 1.0,
+        )  # fmt: skip
         return float(e)
 
     def unbalanced_force_ratio(self) -> float:

@@ -200,7 +200,6 @@ class EventOutput(ModelBuffers):
         s = self.state
         bond = t["c_bond"][:done].copy()
         di, dj = t["c_i"][:done].copy(), t["c_j"][:done].copy()
-        vs = self._shear_wave_speeds()
         cracks = {
             "step": t["c_step"][:done].copy(),
             "time": t["c_step"][:done] * self.dt,
@@ -216,7 +215,9 @@ class EventOutput(ModelBuffers):
             "moment": t["c_m"][:done].copy(),
             "radius_i": self._equiv_radius(di),
             "radius_j": self._equiv_radius(dj),
-            "shear_wave_speed": np.minimum(vs[di], vs[dj]),
+            "shear_wave_speed": np.minimum(
+                self._shear_wave_speeds(di), self._shear_wave_speeds(dj)
+            ),
             "tap_start": starts,
             "tap_count": counts,
             "body_i": body_ids(di, s.clump),
@@ -237,15 +238,16 @@ class EventOutput(ModelBuffers):
         iv[L.IV_NTAP] = keep.shape[0]
         iv[L.IV_NCRACK] = nc - done
 
-    def _shear_wave_speeds(self) -> F64:
+    def _shear_wave_speeds(self, d: I64) -> F64:
+        """Eq 16 shear-wave speed [m/s] of discs ``d`` (their material's class and density)."""
         s = self.state
-        out = np.empty(s.n_discs)
+        out = np.empty(d.shape[0])
         for mat, cls in ((Material.SAND, 0), (Material.CALCITE, 2)):
             row = self.table[cls]
-            sel = s.material == mat
+            sel = s.material[d] == mat
             if np.any(sel):
                 nu = poisson_from_kratio(row.kratio)
-                out[sel] = [shear_wave_speed(row.emod, nu, float(r)) for r in s.density[sel]]
+                out[sel] = [shear_wave_speed(row.emod, nu, float(r)) for r in s.density[d[sel]]]
         return out
 
     def _equiv_radius(self, d: I64) -> F64:
