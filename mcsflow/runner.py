@@ -2,8 +2,8 @@
 loading protocol → run-store writer, advanced in blocks until the stop rule fires.
 
 Order of work per block (Python runs once per block, the engine once per compiled call):
-1. the platen speed of the ramp for this block, then ``sim.run(n)`` up to the next history
-   sample (``output.history_every`` steps);
+1. ``n`` steps up to the next history sample (``output.history_every`` steps), the platens
+   driven by the loading protocol's speed ramp;
 2. drain the cracks whose AE window has passed and their tap rows → ``cracks``, ``ae_taps``,
    and the body-tap rows written so far → ``ae_body_taps``;
 3. probe → one ``history`` row; monitoring strains crossed → ``snapshots/<A..E>``; a new
@@ -302,8 +302,7 @@ class CompressionRun:
         while reason is None:
             tb = time.perf_counter()
             n = self.every - sim.step % self.every
-            self.test.drive(sim.step, n)  # the platen ramp (a function of the step alone)
-            sim.run(n)
+            self.test.advance(n)  # platens driven by the ramp (a function of the step alone)
             rate = n / max(time.perf_counter() - tb, 1e-9)
             self._drain()
             p = self.test.probe()

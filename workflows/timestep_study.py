@@ -84,8 +84,7 @@ def make_states(
             return states
         peak, t0 = 0.0, time.perf_counter()
         while True:
-            test.drive(sim.step, 500)  # the platen ramp, then full speed
-            sim.run(500)
+            test.advance(500)  # the platen ramp, then full speed
             sim.drain_cracks()
             sim.drain_taps()
             p = test.probe(energies=False)

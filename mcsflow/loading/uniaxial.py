@@ -6,9 +6,9 @@ The platens start from rest and reach full speed along a half-cosine ramp,
 v(t) = v (1 − cos(π t / t_r)) / 2 for t < t_r, with t_r = ``platen_ramp_strain`` · g0 / (2 v): a
 sudden start sends a stress wave that rings to the peak (about ±0.05 MPa, period ≈ 1e-4 in
 strain, at scale 1), a ramp over several of its periods does not excite it. The velocity is held
-for each block of ``output.history_every`` steps at the ramp's value at the block's midpoint
-(:meth:`UniaxialTest.drive`), so the ramp is a function of the step alone and a resumed run
-repeats it exactly.
+on intervals of 50 steps from the start of loading at the ramp's value at each interval's
+midpoint (:meth:`UniaxialTest.advance`): the ramp is a function of the step alone, so neither
+the history cadence nor a resume changes the motion.
 
 Probes (per unit thickness t):
 - axial stress σ = ½ (|F_top,y| + |F_bottom,y|) / (w t) [Pa], compression positive, with w the
@@ -101,6 +101,8 @@ class UniaxialTest:
     sides: wall ids removed before loading.
     """
 
+    RAMP_INTERVAL = 50  # steps: the ramp's speed is held on intervals of this length
+
     def __init__(
         self,
         sim: Simulation,
@@ -139,7 +141,7 @@ class UniaxialTest:
         self.step0 = sim.step
         t_ramp = self.cfg.platen_ramp_strain * self.gap0 / (2.0 * self.cfg.platen_speed)
         self.ramp_steps = math.ceil(t_ramp / sim.dt) if t_ramp > 0 else 0
-        self.drive(sim.step, 1)
+        self._set_speed(0.0)
 
     def speed_at(self, step: float) -> float:
         """Platen speed [m/s] of the ramp at ``step`` (a real number of steps)."""
@@ -153,12 +155,30 @@ class UniaxialTest:
             return v
         return 0.5 * v * (1.0 - math.cos(math.pi * max(u, 0.0)))
 
-    def drive(self, step: int, n: int) -> None:
-        """Set the platen velocities (bottom up, top down) for the block of ``n`` steps that
-        starts after ``step``: the ramp's speed at the block's midpoint."""
-        v = self.speed_at(step + 0.5 * n)
+    def _set_speed(self, v: float) -> None:
         self.sim.set_wall_velocity(self.bottom, 0.0, v)
         self.sim.set_wall_velocity(self.top, 0.0, -v)
+
+    def advance(self, n: int) -> None:
+        """Run ``n`` steps with the platens driven by the ramp (bottom up, top down).
+
+        During the ramp the speed is held on intervals of :attr:`RAMP_INTERVAL` steps counted
+        from the start of loading, at the ramp's value at each interval's midpoint, so the
+        motion depends on the step alone, not on how the run is cut into blocks (history
+        samples, checkpoints, a resume)."""
+        sim = self.sim
+        end = sim.step + n
+        while sim.step < end:
+            k = sim.step - self.step0
+            if self.step0 < 0 or self.ramp_steps <= 0 or k >= self.ramp_steps:
+                self._set_speed(self.speed_at(sim.step))
+                sim.run(end - sim.step)
+                return
+            q = self.RAMP_INTERVAL
+            lo = (k // q) * q
+            m = min(end - sim.step, self.step0 + lo + q - sim.step)
+            self._set_speed(self.speed_at(self.step0 + lo + 0.5 * q))
+            sim.run(m)
 
     def state(self) -> dict[str, float]:
         """Reference values to checkpoint (restored by :meth:`restore`)."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import math
 
+import numpy as np
 import pytest
 
 from mcsflow.config.loading import LoadingConfig
@@ -24,26 +25,17 @@ def _loaded(ramp: float = RAMP) -> UniaxialTest:
     return test
 
 
-def _advance(test: UniaxialTest, steps: int, block: int = 50) -> None:
-    """Drive and run in blocks, as the run layer does."""
-    end = test.sim.step + steps
-    while test.sim.step < end:
-        n = min(block, end - test.sim.step)
-        test.drive(test.sim.step, n)
-        test.sim.run(n)
-
-
 def test_ramp_travel_is_half_the_full_speed_travel() -> None:
     """Over the ramp t_r = ε_r g0 / (2v) the half-cosine speed v (1 − cos(π t/t_r))/2 averages
     v/2, so the platens close the gap by half of what full speed would: ε = ε_r / 2 at its end
-    (blocks of 50 steps at their midpoint speed: a composite midpoint rule, whose leading error
-    term, ∝ ∫f″ = f′(t_r) − f′(0), vanishes for the half-cosine), then the full speed."""
+    (held on 50-step intervals at their midpoint speed: a composite midpoint rule, whose leading
+    error term, ∝ ∫f″ = f′(t_r) − f′(0), vanishes for the half-cosine), then the full speed."""
     test = _loaded()
     sim = test.sim
     dt, g0 = sim.dt, test.gap0
     assert test.ramp_steps == math.ceil(RAMP * g0 / (2.0 * SPEED) / dt)
     assert test.ramp_steps > 10 * 50  # the ramp spans many blocks (869 steps here)
-    _advance(test, test.ramp_steps)
+    test.advance(test.ramp_steps)
     travel = test.ramp_steps * dt * SPEED  # full-speed travel of one platen over the ramp [m]
     strain = (g0 - test._gap()) / g0
     assert strain == pytest.approx(travel / g0, rel=1e-3)  # = ε_r / 2 up to the ceil
@@ -51,7 +43,7 @@ def test_ramp_travel_is_half_the_full_speed_travel() -> None:
     # after the ramp: exactly full speed
     assert test.speed_at(sim.step) == SPEED
     s0 = test._gap()
-    _advance(test, 200)
+    test.advance(200)
     assert (s0 - test._gap()) == pytest.approx(2.0 * SPEED * 200 * dt, rel=1e-9)
 
 
@@ -86,3 +78,14 @@ def test_ramp_survives_a_checkpoint() -> None:
     legacy = UniaxialTest(test.sim, test.cfg, bottom=0, top=1)
     legacy.restore({"gap0": saved["gap0"], "width0": saved["width0"]})
     assert legacy.speed_at(test.step0) == SPEED
+
+
+def test_ramp_does_not_depend_on_how_the_run_is_cut() -> None:
+    """The same steps in blocks of 37 or in one call: the same platen positions, bit for bit."""
+    a, b = _loaded(), _loaded()
+    for _ in range(30):
+        a.advance(37)
+    b.advance(30 * 37)
+    assert a.sim.step == b.sim.step
+    assert a._gap() == b._gap()
+    assert np.array_equal(a.sim.state.x, b.sim.state.x)
