@@ -35,6 +35,7 @@ import numpy as np
 
 from mcsflow.config.study import Study
 from mcsflow.engine import Simulation
+from mcsflow.engine.diagnostics import ContactSource, contacts_table
 from mcsflow.errors import InputFileError, RunError
 from mcsflow.io import RunStore
 from mcsflow.loading.checks import check_ae_window, required_window_steps, set_timestep
@@ -135,6 +136,15 @@ def snapshot_arrays(sim: Simulation) -> tuple[dict[str, np.ndarray], dict[str, n
     Contact forces are on body ``i``, as the registry says and as ``Simulation.contacts()``
     reports them.
     """
+    discs, source = capture_snapshot(sim)
+    return discs, snapshot_contacts(source)
+
+
+def capture_snapshot(sim: Simulation) -> tuple[dict[str, np.ndarray], ContactSource]:
+    """Copies of the disc columns and of the arrays the contacts table is built from: a
+    snapshot frozen now and tabulated later (the peak is refreshed at every new stress maximum,
+    which is most history samples before it; building the table each time cost 8-13 % of a
+    scale-0.3 run's loading, copying its inputs a fraction of that)."""
     s = sim.state
     discs = {
         "x": s.x.copy(),
@@ -146,12 +156,16 @@ def snapshot_arrays(sim: Simulation) -> tuple[dict[str, np.ndarray], dict[str, n
         "vy": s.vy.copy(),
         "omega": s.omega.copy(),
     }
-    c = sim.contacts()
-    contacts = {k: np.asarray(v).copy() for k, v in c.items()}
+    return discs, sim.contact_source(copy=True)
+
+
+def snapshot_contacts(source: ContactSource) -> dict[str, np.ndarray]:
+    """The contact columns of a snapshot from a frozen :class:`ContactSource`."""
+    contacts = contacts_table(source)
     contacts["i"] = contacts["i"].astype(np.int64)
     contacts["j"] = contacts["j"].astype(np.int64)
     contacts["bonded"] = contacts["bonded"].astype(np.int8)
-    return discs, contacts
+    return contacts
 
 
 @contextlib.contextmanager
@@ -220,8 +234,8 @@ class CompressionRun:
     def _write_peak(self) -> None:
         if self.peak_snapshot is None or self.peak_written == self.peak_snapshot[0].step:
             return
-        probe, discs, contacts = self.peak_snapshot
-        self._snapshot("peak", probe, discs, contacts)
+        probe, discs, source = self.peak_snapshot
+        self._snapshot("peak", probe, discs, snapshot_contacts(source))
         self.peak_written = probe.step
 
     def _snapshot(self, point: str, p: Probe, discs: Any = None, contacts: Any = None) -> None:
@@ -312,7 +326,7 @@ class CompressionRun:
             before = self.rule.peak_step
             reason = self.rule.update(p.step, p.strain, p.stress)
             if self.rule.peak_step != before:
-                self.peak_snapshot = (p, *snapshot_arrays(sim))
+                self.peak_snapshot = (p, *capture_snapshot(sim))
             if progress is not None:
                 progress(p, rate)
             if reason is not None:

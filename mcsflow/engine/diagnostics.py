@@ -8,6 +8,7 @@ arrays of :class:`~mcsflow.engine.buffers.ModelBuffers` and changes nothing.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -180,54 +181,92 @@ class Diagnostics(ModelBuffers):
             dt = min(dt, math.sqrt(s.clump_mass[c] / ktc), math.sqrt(s.clump_inertia[c] / krc))
         return dt
 
-    def contacts(self) -> dict[str, np.ndarray]:
-        """Active contacts (touching or bonded), one row per disc pair and per disc-wall contact.
-
-        Columns: i, j (disc pairs: i < j; walls: j = −1 − wall), fx, fy (total force, linear +
-        bond, on body i [N]: on the disc i from disc j, or from the wall; for a compressed pair
-        it points from j to i), cx, cy (contact point [m]), bonded (bool). The force on j is
-        the negative (Newton's third law).
-        """
+    def contact_source(self, *, copy: bool = False) -> ContactSource:
+        """The arrays :func:`contacts_table` reads (views; ``copy=True``: a frozen copy, cheap
+        beside building the table, for a table wanted later, e.g. at the stress peak)."""
         s = self.state
-        n = s.n_discs
-        npairs = int(self._iv[L.IV_NPAIRS])
-        pi, pj = self._pairs["pi"][:npairs], self._pairs["pj"][:npairs]
-        pf = np.stack([self._pairs["fx"][:npairs], self._pairs["fy"][:npairs]], axis=1)
-        ib = np.flatnonzero(s.bond_state == BOND_INTACT)
-        bf = np.stack([self._bond_out["fx"][ib], self._bond_out["fy"][ib]], axis=1)
-        _, _, touch, _ = self._touching_pairs()
-        keys_p = pi[touch] * n + pj[touch]
-        keys_b = s.bond_i[ib] * n + s.bond_j[ib]
-        keys, inv = np.unique(np.concatenate([keys_p, keys_b]), return_inverse=True)
-        f = np.zeros((keys.shape[0], 2))
-        np.add.at(f, inv, np.concatenate([pf[touch], bf]))
-        bonded = np.zeros(keys.shape[0], dtype=bool)
-        bonded[inv[keys_p.shape[0] :]] = True
-        i, j = keys // n, keys % n
-        dx, dy = s.x[j] - s.x[i], s.y[j] - s.y[i]
-        d = np.hypot(dx, dy)
-        a = (s.radius[i] + 0.5 * (d - s.radius[i] - s.radius[j])) / d
-        cx, cy = s.x[i] + a * dx, s.y[i] + a * dy
-        nwc = int(self._iv[L.IV_NWC])
-        wfx, wfy = self._wc["fx"][:nwc], self._wc["fy"][:nwc]
-        wt = (wfx != 0) | (wfy != 0)
-        wd, ww = self._wc["d"][:nwc][wt], self._wc["w"][:nwc][wt]
-        fwx, fwy = wfx[wt], wfy[wt]
-        fm = np.hypot(fwx, fwy)
-        # contact point on the disc surface toward the wall (approx. along −force direction)
-        ux, uy = -fwx / np.where(fm > 0, fm, 1), -fwy / np.where(fm > 0, fm, 1)
-        wcx, wcy = s.x[wd] + s.radius[wd] * ux, s.y[wd] + s.radius[wd] * uy
-        return {
-            "i": np.concatenate([i, wd]).astype(np.int64),
-            "j": np.concatenate([j, -1 - ww]).astype(np.int64),
-            "fx": np.concatenate([-f[:, 0], fwx]),  # kernels store pair forces on j
-            "fy": np.concatenate([-f[:, 1], fwy]),
-            "cx": np.concatenate([cx, wcx]),
-            "cy": np.concatenate([cy, wcy]),
-            "bonded": np.concatenate([bonded, np.zeros(wd.shape[0], dtype=bool)]),
-        }
+        npairs, nwc = int(self._iv[L.IV_NPAIRS]), int(self._iv[L.IV_NWC])
+        p, o, w = self._pairs, self._bond_out, self._wc
+        src = ContactSource(
+            s.x, s.y, s.radius, p["pi"][:npairs], p["pj"][:npairs], p["fx"][:npairs],
+            p["fy"][:npairs], s.bond_i, s.bond_j, s.bond_state, o["fx"], o["fy"], w["d"][:nwc],
+            w["w"][:nwc], w["fx"][:nwc], w["fy"][:nwc],
+        )  # fmt: skip
+        return ContactSource(*(a.copy() for a in src)) if copy else src
+
+    def contacts(self) -> dict[str, np.ndarray]:
+        """Active contacts (touching or bonded), one row per disc pair and per disc-wall contact
+        (:func:`contacts_table` of :meth:`contact_source`)."""
+        return contacts_table(self.contact_source())
 
     def crack_counts(self) -> tuple[int, int]:
         """Cumulative (tensile, shear) bond breaks."""
         st = self.state.bond_state
         return int(np.sum(st == 1)), int(np.sum(st == 2))
+
+
+class ContactSource(NamedTuple):
+    """Arrays from which :func:`contacts_table` builds the contacts table (pairs trimmed to
+    the neighbour list, wall contacts to the disc-wall list)."""
+
+    x: F64
+    y: F64
+    r: F64
+    pi: I64
+    pj: I64
+    pfx: F64
+    pfy: F64
+    bond_i: I64
+    bond_j: I64
+    bond_state: I64
+    bfx: F64
+    bfy: F64
+    wd: I64
+    ww: I64
+    wfx: F64
+    wfy: F64
+
+
+def contacts_table(src: ContactSource) -> dict[str, np.ndarray]:
+    """Active contacts (touching or bonded), one row per disc pair and per disc-wall contact.
+
+    Columns: i, j (disc pairs: i < j; walls: j = −1 − wall), fx, fy (total force, linear +
+    bond, on body i [N]: on the disc i from disc j, or from the wall; for a compressed pair
+    it points from j to i), cx, cy (contact point [m]), bonded (bool). The force on j is
+    the negative (Newton's third law).
+    """
+    x, y, r = src.x, src.y, src.r
+    n = x.shape[0]
+    pi, pj = src.pi, src.pj
+    pf = np.stack([src.pfx, src.pfy], axis=1)
+    ib = np.flatnonzero(src.bond_state == BOND_INTACT)
+    bf = np.stack([src.bfx[ib], src.bfy[ib]], axis=1)
+    touch = r[pi] + r[pj] - np.hypot(x[pj] - x[pi], y[pj] - y[pi]) > 0
+    keys_p = pi[touch] * n + pj[touch]
+    keys_b = src.bond_i[ib] * n + src.bond_j[ib]
+    keys, inv = np.unique(np.concatenate([keys_p, keys_b]), return_inverse=True)
+    f = np.zeros((keys.shape[0], 2))
+    np.add.at(f, inv, np.concatenate([pf[touch], bf]))
+    bonded = np.zeros(keys.shape[0], dtype=bool)
+    bonded[inv[keys_p.shape[0] :]] = True
+    i, j = keys // n, keys % n
+    dx, dy = x[j] - x[i], y[j] - y[i]
+    d = np.hypot(dx, dy)
+    a = (r[i] + 0.5 * (d - r[i] - r[j])) / d
+    cx, cy = x[i] + a * dx, y[i] + a * dy
+    wt = (src.wfx != 0) | (src.wfy != 0)
+    wd, ww = src.wd[wt], src.ww[wt]
+    fwx, fwy = src.wfx[wt], src.wfy[wt]
+    fm = np.hypot(fwx, fwy)
+    # contact point on the disc surface toward the wall (approx. along −force direction)
+    ux, uy = -fwx / np.where(fm > 0, fm, 1), -fwy / np.where(fm > 0, fm, 1)
+    wcx, wcy = x[wd] + r[wd] * ux, y[wd] + r[wd] * uy
+    return {
+        "i": np.concatenate([i, wd]).astype(np.int64),
+        "j": np.concatenate([j, -1 - ww]).astype(np.int64),
+        "fx": np.concatenate([-f[:, 0], fwx]),  # kernels store pair forces on j
+        "fy": np.concatenate([-f[:, 1], fwy]),
+        "cx": np.concatenate([cx, wcx]),
+        "cy": np.concatenate([cy, wcy]),
+        "bonded": np.concatenate([bonded, np.zeros(wd.shape[0], dtype=bool)]),
+    }
