@@ -141,7 +141,7 @@ class UniaxialTest:
         self.step0 = sim.step
         t_ramp = self.cfg.platen_ramp_strain * self.gap0 / (2.0 * self.cfg.platen_speed)
         self.ramp_steps = math.ceil(t_ramp / sim.dt) if t_ramp > 0 else 0
-        self._set_speed(0.0)
+        self._set_speed(self.speed_at(sim.step))  # at rest, or full speed without a ramp
 
     def speed_at(self, step: float) -> float:
         """Platen speed [m/s] of the ramp at ``step`` (a real number of steps)."""
