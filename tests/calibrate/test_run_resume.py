@@ -35,5 +35,5 @@ def test_resume_on_a_foreign_folder_is_refused(tmp_path: Path) -> None:
     (out / "notes.txt").write_text("not a store")
     r = CliRunner().invoke(app, ["run", str(study), "--out", str(out), "--resume"])
     assert r.exit_code == 2
-    assert r.stderr.startswith(f"error: {out}: cannot read the run's config")
-    assert "not a Zarr v3 run store" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert r.stderr == f"error: {out}: no run store to resume\n"  # one line, the folder named
+    assert (out / "notes.txt").read_text() == "not a store"  # and left as it was
