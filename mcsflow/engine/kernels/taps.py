@@ -24,7 +24,7 @@ see :func:`body_of`).  When bonds break in a step the crack pass (serial, breaks
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.kernels.contact_wall import closest_on_segment
@@ -476,12 +476,12 @@ def write_taps(D, W, P, WC, B, T, iv, step):
     iv[5] = 0
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _body_rows(D, C, W, P, WC, B, T, nslot, base, step):
-    """One body-tap row per slot (see :func:`write_body_taps`); slots in parallel, each body
-    summed in a fixed order (its member discs; per disc: pairs where it is first, pairs where it
-    is second, bonds, walls), so the rows do not depend on the thread count."""
-    # arrays out of their bundles first (see ``forces``: namedtuple fields in a prange body)
+    """One body-tap row per slot (see :func:`write_body_taps`), each body summed in a fixed
+    order (its member discs; per disc: pairs where it is first, pairs where it is second,
+    bonds, walls).  Serial: on a loaded machine one more parallel region per step cost far more
+    wall time (waiting for a descheduled worker) than the sums themselves."""
     n = D.x.shape[0]
     d_x = D.x
     d_y = D.y
@@ -525,7 +525,7 @@ def _body_rows(D, C, W, P, WC, B, T, nslot, base, step):
     u_x = T.u_x
     u_y = T.u_y
     u_nc = T.u_nc
-    for k in prange(nslot):
+    for k in range(nslot):
         bid = s_body[k]
         if bid < n:
             cl = -1
