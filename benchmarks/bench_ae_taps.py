@@ -116,15 +116,17 @@ def whole_runs(study: Study, specimen: Path, out_dir: Path, repeats: int) -> Non
     from mcsflow.runner import start_run
 
     times: dict[bool, list[float]] = {True: [], False: []}
+    cpu: dict[bool, list[float]] = {True: [], False: []}
     out: dict[str, object] = {}
-    for _ in range(repeats):
-        for taps in (True, False):
+    for rep in range(repeats):
+        for taps in (True, False) if rep % 2 == 0 else (False, True):  # no order bias
             key = "taps" if taps else "no_taps"
             job = start_run(study, out_dir / f"{key}.zarr", specimen=specimen, overwrite=True)
             job.sim._iv[L.IV_TAPS_ON] = 1 if taps else 0
-            t0 = time.perf_counter()
+            t0, u0 = time.perf_counter(), time.process_time()
             summary = job.run()
             times[taps].append(time.perf_counter() - t0)
+            cpu[taps].append(time.process_time() - u0)
             out[f"{key}_cracks"] = summary.cracks
             out[f"{key}_steps"] = summary.steps
             out[f"{key}_peak_stress_Pa"] = summary.peak_stress_Pa
@@ -137,6 +139,9 @@ def whole_runs(study: Study, specimen: Path, out_dir: Path, repeats: int) -> Non
             "no_taps_all_s": times[False],
             "overhead": on / off - 1.0,
             "share_of_wall_time": (on - off) / on,
+            "taps_cpu_all_s": cpu[True],
+            "no_taps_cpu_all_s": cpu[False],
+            "cpu_overhead": statistics.median(cpu[True]) / statistics.median(cpu[False]) - 1.0,
             "load_avg": os.getloadavg()[0],
         }
     )
