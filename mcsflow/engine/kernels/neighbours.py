@@ -2,8 +2,9 @@
 
 A pair (i < j) is listed when |x_j − x_i| < (R_i + R_j)·mul + add (neighbour list: mul = 1,
 add = skin). Discs of one clump are never paired. Cost O(N): a counting sort of discs into cells
-of side ≥ the largest cutoff, then a count pass and a fill pass over discs (parallel, each disc
-writes only its own segment), per-disc segments sorted by j (deterministic order).
+of about 2 × the mean radius (+ add), then a count pass and a fill pass over discs (parallel, each
+disc scans the cells within its own largest cutoff and writes only its own segment), per-disc
+segments sorted by j (deterministic order, independent of the cell size).
 """
 
 import numpy as np
@@ -58,14 +59,21 @@ def cell_grid(x, y, n, cell):
 
 
 @njit(cache=True, inline="always")
-def _scan(i, x, y, r, clump, mul, add, xmin, ymin, cell, ncx, ncy, cstart, items, out, start):
-    """Count (out is None-like: start < 0) or write the j > i neighbours of disc i."""
+def _scan(i, x, y, r, clump, mul, add, reach, xmin, ymin, cell, ncx, ncy, cstart, items, out,
+          start):  # fmt: skip
+    """Count (out is None-like: start < 0) or write the j > i neighbours of disc i.
+
+    Disc i scans the cells within R_i·mul + ``reach`` of its own (``reach`` = R_max·mul + add ≥
+    every R_j·mul + add), so cells may be smaller than the largest cutoff: with a wide size
+    distribution small discs look at fewer candidates.
+    """
     cx = min(int((x[i] - xmin) / cell), ncx - 1)
     cy = min(int((y[i] - ymin) / cell), ncy - 1)
+    kk = int((r[i] * mul + reach) / cell) + 1
     cnt = 0
     ci = clump[i]
-    for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
-        for gx in range(max(cx - 1, 0), min(cx + 2, ncx)):
+    for gy in range(max(cy - kk, 0), min(cy + kk + 1, ncy)):
+        for gx in range(max(cx - kk, 0), min(cx + kk + 1, ncx)):
             c = gy * ncx + gx
             for q in range(cstart[c], cstart[c + 1]):
                 j = items[q]
@@ -93,14 +101,13 @@ def _scan(i, x, y, r, clump, mul, add, xmin, ymin, cell, ncx, ncy, cstart, items
 
 
 @njit(cache=True, parallel=True)
-def count_pairs(x, y, r, clump, n, mul, add, grid, counts):
+def count_pairs(x, y, r, clump, n, mul, add, reach, grid, counts):
     """Per-disc count of j > i neighbours into ``counts`` (n,); returns the total."""
     xmin, ymin, cell, ncx, ncy, cstart, items = grid
     dummy = np.empty(0, dtype=np.int64)
     for i in prange(n):
-        counts[i] = _scan(
-            i, x, y, r, clump, mul, add, xmin, ymin, cell, ncx, ncy, cstart, items, dummy, -1
-        )
+        counts[i] = _scan(i, x, y, r, clump, mul, add, reach, xmin, ymin, cell, ncx, ncy, cstart,
+                          items, dummy, -1)  # fmt: skip
     tot = 0
     for i in range(n):
         tot += counts[i]
@@ -108,12 +115,13 @@ def count_pairs(x, y, r, clump, n, mul, add, grid, counts):
 
 
 @njit(cache=True, parallel=True)
-def fill_pairs(x, y, r, clump, n, mul, add, grid, ptr, pi, pj):
+def fill_pairs(x, y, r, clump, n, mul, add, reach, grid, ptr, pi, pj):
     """Write the sorted neighbours of every disc into its CSR segment ``ptr[i]:ptr[i+1]``."""
     xmin, ymin, cell, ncx, ncy, cstart, items = grid
     for i in prange(n):
         s = ptr[i]
-        _scan(i, x, y, r, clump, mul, add, xmin, ymin, cell, ncx, ncy, cstart, items, pj, s)
+        _scan(i, x, y, r, clump, mul, add, reach, xmin, ymin, cell, ncx, ncy, cstart, items, pj,
+              s)  # fmt: skip
         for k in range(s, ptr[i + 1]):
             pi[k] = i
 
@@ -122,19 +130,29 @@ def fill_pairs(x, y, r, clump, n, mul, add, grid, ptr, pi, pj):
 def pairs_within(x, y, r, clump, mul, add):
     """All pairs i < j with distance < (R_i + R_j)·mul + add; returns (i, j) int64 arrays."""
     n = x.shape[0]
-    rmax = 0.0
-    for i in range(n):
-        rmax = max(rmax, r[i])
-    grid = cell_grid(x, y, n, 2.0 * rmax * mul + add)
+    rmax, rmean = _radius_stats(r, n)
+    reach = rmax * mul + add
+    grid = cell_grid(x, y, n, 2.0 * rmean * mul + add)
     counts = np.zeros(n, dtype=np.int64)
-    tot = count_pairs(x, y, r, clump, n, mul, add, grid, counts)
+    tot = count_pairs(x, y, r, clump, n, mul, add, reach, grid, counts)
     ptr = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
         ptr[i + 1] = ptr[i] + counts[i]
     pi = np.empty(tot, dtype=np.int64)
     pj = np.empty(tot, dtype=np.int64)
-    fill_pairs(x, y, r, clump, n, mul, add, grid, ptr, pi, pj)
+    fill_pairs(x, y, r, clump, n, mul, add, reach, grid, ptr, pi, pj)
     return pi, pj
+
+
+@njit(cache=True)
+def _radius_stats(r, n):
+    """(largest, mean) radius [m] of the first n discs."""
+    rmax = 0.0
+    tot = 0.0
+    for i in range(n):
+        rmax = max(rmax, r[i])
+        tot += r[i]
+    return rmax, tot / max(n, 1)
 
 
 @njit(cache=True, inline="always")
@@ -151,12 +169,29 @@ def _wall_in_reach(d, w, D, W, skin):
 
 @njit(cache=True)
 def _count_wall(D, W, n, skin, counts):
-    nw = W.x0.shape[0]
+    """Walls in reach of each disc into ``counts`` (n,); returns the total. The arrays are taken
+    out of the bundles first: read through the fields inside the double loop this pass cost
+    ~35 % of a rebuild (18k discs, 4 walls; measured)."""
+    d_x = D.x
+    d_y = D.y
+    d_r = D.r
+    w_x0 = W.x0
+    w_y0 = W.y0
+    w_x1 = W.x1
+    w_y1 = W.y1
+    w_active = W.active
+    nw = w_x0.shape[0]
     tot = 0
     for d in range(n):
         c = 0
+        px = d_x[d]
+        py = d_y[d]
+        cut = d_r[d] + skin
         for w in range(nw):
-            if _wall_in_reach(d, w, D, W, skin):
+            if w_active[w] == 0:
+                continue
+            qx, qy = closest_on_segment(px, py, w_x0[w], w_y0[w], w_x1[w], w_y1[w])
+            if (px - qx) ** 2 + (py - qy) ** 2 < cut * cut:
                 c += 1
         counts[d] = c
         tot += c
@@ -170,9 +205,10 @@ def rebuild(D, W, P, WC, iv, n, skin, rmax, p, npairs_old, nwc_old):
     Returns 0 on success, or the capacity needed (> 0) with ``-1`` pairs / ``-2`` walls encoded
     as (needed, which) so the caller can grow arrays first (nothing is modified then).
     """
-    grid = cell_grid(D.x, D.y, n, 2.0 * rmax + skin)
+    _, rmean = _radius_stats(D.r, n)
+    grid = cell_grid(D.x, D.y, n, 2.0 * rmean + skin)
     counts = np.zeros(n, dtype=np.int64)
-    tot = count_pairs(D.x, D.y, D.r, D.clump, n, 1.0, skin, grid, counts)
+    tot = count_pairs(D.x, D.y, D.r, D.clump, n, 1.0, skin, rmax + skin, grid, counts)
     if tot > P.pj.shape[0]:
         return tot, 1
     wcounts = np.zeros(n, dtype=np.int64)
@@ -186,7 +222,7 @@ def rebuild(D, W, P, WC, iv, n, skin, rmax, p, npairs_old, nwc_old):
     P.ptr[0] = 0
     for i in range(n):
         P.ptr[i + 1] = P.ptr[i] + counts[i]
-    fill_pairs(D.x, D.y, D.r, D.clump, n, 1.0, skin, grid, P.ptr, P.pi, P.pj)
+    fill_pairs(D.x, D.y, D.r, D.clump, n, 1.0, skin, rmax + skin, grid, P.ptr, P.pi, P.pj)
     _carry_history(P, old_ptr, old_j, old_fs, n, p)
     # transpose (pairs by their second disc), in pair order: deterministic
     for i in range(n + 1):
