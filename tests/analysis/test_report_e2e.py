@@ -1,9 +1,15 @@
-"""End to end: `mcsflow report` on a tiny synthetic run store (no DEM)."""
+"""End to end: `mcsflow report` on a tiny synthetic run store (no DEM).
+
+The full report (every figure, ``--vtk``) is the session's one report of the synthetic store
+(``synthetic_report`` in ``tests/conftest.py``, also read by ``tests/workflows``); the engine's
+own store goes through ``analyse`` and ``report --json`` in ``tests/run/test_cli_run.py``.
+"""
 
 from __future__ import annotations
 
 import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -12,22 +18,29 @@ from typer.testing import CliRunner
 
 from mcsflow.cli import app
 from mcsflow.io import open_group, validate_store
-from tests.analysis.synthetic_store import E0, EPS_P, GROWTH, MW_MU, SIGMA_P, build_store
+from tests.analysis.synthetic_store import (
+    E0,
+    EPS_P,
+    GROWTH,
+    MW_MU,
+    SIGMA_P,
+    build_store,
+    lattice,
+)
+from tests.conftest import SyntheticReport
 
 runner = CliRunner()
+POINTS = [*"ABCDE", "peak", "final"]
 
 
 @pytest.fixture(scope="module")
-def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    rng = np.random.default_rng(20261213)
-    return build_store(tmp_path_factory.mktemp("e2e") / "run.zarr", rng=rng)
+def store(synthetic_report: SyntheticReport) -> Path:
+    return synthetic_report.store
 
 
 @pytest.fixture(scope="module")
-def report(store: Path) -> dict:
-    r = runner.invoke(app, ["report", str(store), "--json"])
-    assert r.exit_code == 0, r.stderr
-    return json.loads(r.stdout.strip().splitlines()[-1])
+def report(synthetic_report: SyntheticReport) -> dict:
+    return synthetic_report.summary
 
 
 def test_summary_numbers(report: dict) -> None:
@@ -44,7 +57,7 @@ def test_summary_numbers(report: dict) -> None:
     assert g["d"] == pytest.approx(GROWTH["d"], rel=0.01)  # counts rounded to integers
     assert g["r2"] > 0.999
     assert report["mw"]["mu"] == pytest.approx(MW_MU, abs=0.05)
-    assert [p["name"] for p in report["points"]] == [*"ABCDE", "peak", "final"]
+    assert [p["name"] for p in report["points"]] == POINTS
     assert report["points"][5]["strain"] == pytest.approx(EPS_P)
     assert report["forces"]["C"]["max"] == 3000.0
     by_step = sorted(
@@ -65,14 +78,14 @@ def test_figures_written(store: Path, report: dict) -> None:
         "gutenberg_richter.png",
         "summary.json",
     }
-    expected |= {f"force_chains_{p}.png" for p in [*"ABCDE", "peak", "final"]}
+    expected |= {f"force_chains_{p}.png" for p in POINTS}
     expected |= {f"mw_cloud_{p}.png" for p in [*"BCDE", "peak", "final"]}
     names = {p.name for p in out.iterdir()}
     assert expected <= names
     for name in expected - {"summary.json"}:
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
-    assert json.loads((out / "summary.json").read_text())["table3"] == report["table3"]
+    assert set(report["figures"]) == {n for n in names if n.endswith(".png")}
 
 
 def test_analysis_group_in_store(store: Path, report: dict) -> None:
@@ -87,23 +100,46 @@ def test_analysis_group_in_store(store: Path, report: dict) -> None:
     assert problems == []
 
 
-def test_second_report_with_vtk(store: Path, report: dict, tmp_path: Path) -> None:
-    """A second report replaces the analysis group; --vtk writes a .pvd of every snapshot."""
-    args = ["report", str(store), "--out", str(tmp_path), "--vtk"]
-    r = runner.invoke(app, args)
-    assert r.exit_code == 0, r.stderr
-    assert "sigma_p 4.83 MPa" in r.stdout
-    assert (tmp_path / "summary.json").is_file()
-    assert float(open_group(store, "analysis")["peak_stress"]) == report["table3"]["peak_stress"]
+def test_text_summary_and_vtk(synthetic_report: SyntheticReport) -> None:
+    """Without --json the report prints its paragraph; --vtk writes a .pvd of every snapshot
+    whose files hold the snapshot's discs and its force segments (a wall contact included,
+    the zero-force contact left out)."""
+    assert f"sigma_p {SIGMA_P / 1e6:.3g} MPa" in synthetic_report.stdout  # 4.83 MPa
     try:
-        import pyvista  # noqa: F401
+        import pyvista
     except ImportError:
-        assert "needs the optional extra pyvista" in r.stderr
+        assert "needs the optional extra pyvista" in synthetic_report.stderr
         return
-    pvd = tmp_path / "vtk" / "snapshots.pvd"
-    text = pvd.read_text()
-    assert text.count("<DataSet") == 14  # 7 snapshots x (discs, contacts)
-    assert (tmp_path / "vtk" / "contacts_peak.vtp").stat().st_size > 1000
+    vtk = synthetic_report.out / "vtk"
+    text = (vtk / "snapshots.pvd").read_text()
+    assert text.count("<DataSet") == 2 * len(POINTS)  # (discs, contacts) per snapshot
+    for name in POINTS:
+        assert f'file="discs_{name}.vtp"' in text and f'file="contacts_{name}.vtp"' in text
+    discs, contacts = lattice()
+    d = pyvista.read(vtk / "discs_peak.vtp")
+    np.testing.assert_array_equal(d.points[:, 0], discs["x"])
+    np.testing.assert_array_equal(d.point_data["radius"], discs["r"])
+    c = pyvista.read(vtk / "contacts_peak.vtp")
+    f = np.hypot(contacts["fx"], contacts["fy"])
+    assert c.n_cells == int(np.sum(f > 0))  # one line per contact that carries a force
+    np.testing.assert_allclose(np.sort(c.cell_data["force"]), np.sort(f[f > 0]), rtol=1e-12)
+
+
+def test_second_analysis_replaces_the_group(
+    synthetic_report: SyntheticReport, tmp_path: Path
+) -> None:
+    """A second analysis replaces the analysis group the report wrote (here with another
+    cloud-map grid: the group read back has the new grid, not the report's 50 cells)."""
+    from mcsflow.analysis import analyse_store, write_analysis
+
+    store = tmp_path / "run.zarr"
+    shutil.copytree(synthetic_report.store, store)
+    assert open_group(store, "analysis")["mw_map"].shape[-1] == 50
+    write_analysis(analyse_store(store, map_nx=8))
+    ds = open_group(store, "analysis").load()
+    assert ds["mw_map"].shape[0] == len(POINTS) and ds["mw_map"].shape[-1] == 8
+    assert float(ds["peak_stress"]) == pytest.approx(SIGMA_P, rel=1e-12)
+    assert [x for x in validate_store(store, strict=False) if x.startswith("analysis")] == []
 
 
 def test_no_events_skips_ae(tmp_path: Path) -> None:

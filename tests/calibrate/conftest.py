@@ -62,7 +62,3 @@ def ensemble_run(tmp_path_factory: pytest.TempPathFactory) -> Ensemble:
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     return Ensemble(study, out, json.loads(proc.stdout.strip().splitlines()[-1]), proc.stderr)
-
-
-# the run tests' session specimen (tiny study, generated once), for runs that skip genesis
-from tests.run.conftest import specimen_store  # noqa: E402,F401

@@ -1,4 +1,5 @@
-"""Session fixtures of the run tests: one tiny specimen store and two uninterrupted runs of it.
+"""Helpers of the run tests and of the session fixtures built on them (``tests/conftest.py``):
+one tiny specimen store and two uninterrupted runs of it.
 
 The specimen is generated once per session (about 720 discs, one numba thread: a few seconds)
 and every run uses it through ``--specimen``; the runs go through the real CLI in a subprocess,
@@ -19,9 +20,6 @@ import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-
-import numba
-import pytest
 
 HERE = Path(__file__).parent
 SMALL_STUDY = HERE / "small_study.toml"
@@ -103,25 +101,6 @@ def assert_same_store(a: Path, b: Path) -> None:
                 assert da.attrs[key] == db.attrs[key], f"{name}.{key}"
 
 
-@pytest.fixture(scope="session")
-def specimen_store(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A specimen store of the small study (generated in-process with one numba thread)."""
-    from mcsflow.commands.generate import write_specimen_store
-    from mcsflow.config import load_study
-    from mcsflow.specimen.build import build_specimen
-
-    study = load_study(SMALL_STUDY)
-    out = tmp_path_factory.mktemp("specimen") / "specimen.zarr"
-    old = numba.get_num_threads()
-    numba.set_num_threads(1)
-    try:
-        spec = build_specimen(study)
-    finally:
-        numba.set_num_threads(old)
-    write_specimen_store(spec, out, study.to_json())
-    return out
-
-
 @dataclass(frozen=True)
 class Reference:
     """An uninterrupted run of a small-study variant: its config, store and ``--json`` summary."""
@@ -142,15 +121,3 @@ def _reference(
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout.strip().splitlines()[-1])
     return Reference(cfg, out, summary, proc.stdout, proc.stderr)
-
-
-@pytest.fixture(scope="session")
-def reference_run(tmp_path_factory: pytest.TempPathFactory, specimen_store: Path) -> Reference:
-    """The small study run past its peak to the post-peak stop through the CLI (``--json``)."""
-    return _reference(tmp_path_factory.mktemp("reference"), specimen_store, "post_peak", POST_PEAK)
-
-
-@pytest.fixture(scope="session")
-def short_reference(tmp_path_factory: pytest.TempPathFactory, specimen_store: Path) -> Reference:
-    """The small study stopped at 1 per mille (:data:`SHORT`), uninterrupted."""
-    return _reference(tmp_path_factory.mktemp("short"), specimen_store, "short", SHORT)

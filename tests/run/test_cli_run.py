@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -179,31 +180,100 @@ def test_real_run_through_analyse_and_report(reference_run: Reference, tmp_path:
     assert validate_store(store) == []
 
 
+@dataclass
+class LiveThenKilled:
+    """The short run read live while it holds at :data:`READ_AT`, then killed (``kill -9``)
+    while it holds at :data:`KILL_AT`, then resumed: what the tests below assert on."""
+
+    out: Path
+    seen: list[int]
+    """Every history size a reader saw, in order."""
+    at_hold: list[tuple[int, int]]
+    """(held step, history rows visible then) at each read hold."""
+    checkpoint_at_kill: int | None
+    last_row_at_kill: int
+    kill_code: int
+    complete_after_kill: bool
+    resumed: subprocess.CompletedProcess[str]
+
+
+READ_AT = (1400, 1800, 2200)
+KILL_AT = 2300
+
+
+@pytest.fixture(scope="module")
+def live_then_killed(
+    tmp_path_factory: pytest.TempPathFactory, specimen_store: Path, short_reference: Reference
+) -> LiveThenKilled:
+    """One short run serves the live-reader and the kill -9 tests (one run instead of two).
+
+    A reader in this process opens the store while the run holds at 1400, 1800 and 2200 and as
+    often as it can in between; at the hold of step 2300 the run is killed, then resumed."""
+    tmp = tmp_path_factory.mktemp("live_kill")
+    out = tmp / "live.zarr"
+    ref_steps = open_group(short_reference.store, "history")["step"].values
+    args = ("run", short_reference.config, "--out", out, "--specimen", specimen_store, "--json")
+    run = Held(tmp, (*READ_AT, KILL_AT), *args)
+    seen: list[int] = []
+    at_hold: list[tuple[int, int]] = []
+    try:
+        for _ in READ_AT:
+            while not run.marker.exists() and run.proc.poll() is None:
+                if _checkpoint_step(out) is not None:  # reads while the run writes
+                    h = open_run(out)["history"]
+                    steps = h["step"].values
+                    assert steps.shape == (h.sizes["sample"],)
+                    np.testing.assert_array_equal(steps, ref_steps[: steps.size])
+                    seen.append(steps.size)
+                time.sleep(0.01)
+            step = run.wait()
+            n = open_run(out)["history"].sizes["sample"]
+            at_hold.append((step, n))
+            seen.append(n)
+            run.release()
+        assert run.wait() == KILL_AT
+        ck = _checkpoint_step(out)
+        last = int(open_group(out, "history")["step"].values[-1])
+        run.proc.kill()
+    finally:
+        run.finish()
+    complete = zarr.open_group(str(out), mode="r").attrs["complete"]
+    resumed = run_cli("run", short_reference.config, "--out", out, "--resume", "--json")
+    return LiveThenKilled(out, seen, at_hold, ck, last, run.proc.returncode, complete, resumed)
+
+
+def test_live_reader_sees_rows_while_the_run_writes(
+    live_then_killed: LiveThenKilled, short_reference: Reference
+) -> None:
+    """A reader in another process opens the store while the short run holds at steps 1400,
+    1800 and 2200: exactly the rows of the earlier samples are visible (live flush on every
+    sample); the views taken as often as it can in between are exact prefixes of the final
+    rows (checked as they were read) and never shrink."""
+    r = live_then_killed
+    ref_steps = open_group(short_reference.store, "history")["step"].values
+    assert [step for step, _ in r.at_hold] == list(READ_AT)
+    for step, n in r.at_hold:
+        assert n == int(np.sum(ref_steps < step)), (step, n)  # every earlier sample, no more
+    assert r.seen == sorted(r.seen) and len(set(r.seen)) >= 3
+
+
 def test_kill9_then_resume_gives_the_same_rows(
-    tmp_path: Path, specimen_store: Path, short_reference: Reference
+    live_then_killed: LiveThenKilled, short_reference: Reference
 ) -> None:
     """kill -9 while the short run holds at step 2300: its checkpoint is the one of step 2000
     and the history rows 2100-2200 after it are committed (live flush on every sample), so the
     resume has rows to drop; the resumed store is the uninterrupted one, bit for bit."""
-    cfg = short_reference.config
-    out = tmp_path / "killed.zarr"
-    run = Held(tmp_path, (2300,), "run", cfg, "--out", out, "--specimen", specimen_store, "--json")
-    try:
-        assert run.wait() == 2300
-        assert _checkpoint_step(out) == 2000
-        assert open_group(out, "history")["step"].values[-1] == 2200  # committed past it
-        run.proc.kill()
-    finally:
-        run.finish()
-    assert run.proc.returncode == -signal.SIGKILL
-    assert zarr.open_group(str(out), mode="r").attrs["complete"] is False
-    resumed = run_cli("run", cfg, "--out", out, "--resume", "--json")
-    assert resumed.returncode == 0, resumed.stderr
-    summary = json.loads(resumed.stdout.strip().splitlines()[-1])
+    r = live_then_killed
+    assert r.checkpoint_at_kill == 2000
+    assert r.last_row_at_kill == 2200  # committed past the checkpoint
+    assert r.kill_code == -signal.SIGKILL
+    assert r.complete_after_kill is False
+    assert r.resumed.returncode == 0, r.resumed.stderr
+    summary = json.loads(r.resumed.stdout.strip().splitlines()[-1])
     ref = {k: v for k, v in short_reference.summary.items() if k != "seconds"}
     assert {k: v for k, v in summary.items() if k != "seconds"} == ref
-    assert validate_store(out) == []
-    assert_same_store(out, short_reference.store)
+    assert validate_store(r.out) == []
+    assert_same_store(r.out, short_reference.store)
 
 
 def test_sigint_checkpoints_exits_130_and_resumes(
@@ -231,43 +301,6 @@ def test_sigint_checkpoints_exits_130_and_resumes(
     resumed = run_cli("run", cfg, "--out", out, "--resume", "--json")
     assert resumed.returncode == 0, resumed.stderr
     assert_same_store(out, short_reference.store)
-
-
-def test_live_reader_sees_rows_while_the_run_writes(
-    tmp_path: Path, specimen_store: Path, short_reference: Reference
-) -> None:
-    """A reader in another process opens the store while the short run holds at steps 1400,
-    1800 and 2200 (exactly the rows of the earlier samples are visible: live flush on every
-    sample) and as often as it can in between (every view an exact prefix of the final rows)."""
-    out = tmp_path / "live.zarr"
-    holds = (1400, 1800, 2200)
-    ref_steps = open_group(short_reference.store, "history")["step"].values
-    args = ("run", short_reference.config, "--out", out, "--specimen", specimen_store, "--json")
-    run = Held(tmp_path, holds, *args)
-    seen: list[int] = []
-    try:
-        for k, want in enumerate(holds):
-            while not run.marker.exists() and run.proc.poll() is None:
-                if _checkpoint_step(out) is not None:  # reads while the run writes
-                    h = open_run(out)["history"]
-                    steps = h["step"].values
-                    assert steps.shape == (h.sizes["sample"],)
-                    np.testing.assert_array_equal(steps, ref_steps[: steps.size])
-                    seen.append(steps.size)
-                time.sleep(0.01)
-            assert run.wait() == want
-            n = open_run(out)["history"].sizes["sample"]
-            assert n == int(np.sum(ref_steps < want)), (k, n)  # every earlier sample, no more
-            seen.append(n)
-            run.release()
-        run.finish()
-    finally:
-        run.finish()
-    assert run.proc.returncode == 0
-    assert seen == sorted(seen) and len(set(seen)) >= 3
-    final = open_group(out, "history")
-    assert final.sizes == open_group(short_reference.store, "history").sizes
-    assert validate_store(out) == []
 
 
 def test_existing_out_is_an_error(tmp_path: Path, specimen_store: Path) -> None:

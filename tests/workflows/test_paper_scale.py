@@ -21,6 +21,8 @@ from types import ModuleType
 
 import pytest
 
+from tests.run.conftest import Reference
+
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "workflows" / "paper_scale.py"
 SMALL_STUDY = ROOT / "tests" / "run" / "small_study.toml"
@@ -60,11 +62,12 @@ def _run(*args: str | Path, timeout: float = 900) -> subprocess.CompletedProcess
 def test_tree_rss_counts_children() -> None:
     own = ps.tree_rss_bytes(os.getpid())
     assert own > 10 * 2**20  # this interpreter with numpy/pytest loaded: tens of MiB
-    child = subprocess.Popen(
-        [sys.executable, "-c", "import time; b = bytearray(200 * 2**20); time.sleep(30)"]
-    )
+    # the child holds its buffer until its stdin closes (no sleep to outlast)
+    code = "import sys; b = bytearray(200 * 2**20); b[::4096] = b'x' * len(b[::4096]); "
+    code += "sys.stdin.read()"
+    child = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE)
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 600
         grown = 0
         while time.monotonic() < deadline:
             grown = ps.tree_rss_bytes(os.getpid()) - own
@@ -73,8 +76,7 @@ def test_tree_rss_counts_children() -> None:
             time.sleep(0.2)
         assert grown > 150 * 2**20  # the child's 200 MiB buffer is counted in the tree
     finally:
-        child.kill()
-        child.wait()
+        child.communicate(input=b"")  # stdin closed: the child ends
 
 
 def test_run_child_reports_peak_memory_and_exit_code() -> None:
@@ -137,37 +139,52 @@ def _checkpoint_step(store: Path) -> int | None:
         return None
 
 
+HOLD_AT = 1500
+"""The run stage is interrupted while it holds at this step (the runner's hold hook,
+:data:`mcsflow.runner.HOLD_ENV`): inside the loading loop, between the checkpoints of steps 1000
+(after the relaxation) and 2000, however slow the machine."""
+
+
 @pytest.fixture(scope="module")
 def pipeline(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
     """The tiny study through the script: interrupted in the run stage, then resumed."""
+    from mcsflow.runner import HOLD_ENV
+
     base = tmp_path_factory.mktemp("pipeline")
     work, results = base / "work", base / "results"
+    marker = base / "hold"
     args = ("--study", SMALL_STUDY, "--scale", "0.06", "--threads", "1", "--workers", "0")
     args += ("--work", work, "--results", results, "--heartbeat", "0")
     proc = subprocess.Popen(
         _script(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env=_env(), cwd=ROOT,
+        env=_env() | {HOLD_ENV: f"{HOLD_AT}:{marker}"}, cwd=ROOT,
     )  # fmt: skip
     try:
-        deadline = time.monotonic() + 600
-        while _checkpoint_step(work / "run.zarr") is None:
+        deadline = time.monotonic() + 900
+        while not marker.exists():  # the `mcsflow run` child holds at HOLD_AT
             assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() < deadline, "no checkpoint in 600 s"
-            time.sleep(0.2)
-        time.sleep(0.5)  # into the loading loop (its SIGINT handler), as tests/run do
+            assert time.monotonic() < deadline, f"no hold at step {HOLD_AT} in 900 s"
+            time.sleep(0.05)
+        held_at = int(marker.read_text(encoding="utf-8"))
+        checkpoint_at_hold = _checkpoint_step(work / "run.zarr")
         proc.send_signal(signal.SIGINT)  # the script forwards it to `mcsflow run`
-        _, err1 = proc.communicate(timeout=300)
+        os.remove(marker)  # released: the run answers the SIGINT at this sample
+        _, err1 = proc.communicate(timeout=600)
     finally:
         if proc.poll() is None:
             proc.kill()
+            proc.communicate()
     code1 = proc.returncode
+    checkpoint_after = _checkpoint_step(work / "run.zarr")
     state1 = json.loads((work / "pipeline.json").read_text())
-    second = _run(*args)
+    second = _run(*args)  # without the hold hook
     return {
         "work": work,
         "results": results,
         "code1": code1,
         "err1": err1,
+        "held_at": held_at,
+        "checkpoints": (checkpoint_at_hold, checkpoint_after),
         "state1": state1,
         "second": second,
     }
@@ -176,6 +193,9 @@ def pipeline(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
 def test_interrupt_exits_130_and_keeps_the_record(pipeline: dict) -> None:
     assert pipeline["code1"] == 130, pipeline["err1"]
     assert "run: interrupted after" in pipeline["err1"]
+    assert pipeline["held_at"] == HOLD_AT
+    # held: the checkpoint after the 1000 relaxation steps; then one where the SIGINT stopped it
+    assert pipeline["checkpoints"] == (1000, HOLD_AT)
     st = pipeline["state1"]["stages"]
     assert st["generate"]["done"] is True and st["generate"]["seconds"] > 0
     assert st["run"]["done"] is False and st["run"]["attempts"] == 1
@@ -195,6 +215,31 @@ def test_same_command_resumes_and_finishes(pipeline: dict) -> None:
     # the resumed run is complete and reached the study's strain limit
     assert ps.store_complete(pipeline["work"] / "run.zarr")
     assert state["stages"]["run"]["summary"]["stopped_by"]
+
+
+def test_resumed_run_has_the_uninterrupted_rows(pipeline: dict, reference_run: Reference) -> None:
+    """The interrupted-then-resumed run of the pipeline is the uninterrupted run, row for row:
+    its history and cracks are, bit for bit, the first rows of the session's reference run
+    (tests/conftest.py: the same specimen, seed and physics, one thread, run on past 4 per mille
+    to its post-peak stop), whose rows up to 4 per mille cannot depend on where it stops."""
+    import numpy as np
+
+    from mcsflow.io import open_group
+
+    run = pipeline["work"] / "run.zarr"
+    for group, dim in (("history", "sample"), ("cracks", "crack")):
+        got = open_group(run, group).load()
+        ref = open_group(reference_run.store, group).load()
+        n = got.sizes[dim]
+        assert 0 < n < ref.sizes[dim], group
+        if group == "history":
+            assert int(got["step"].values[-1]) == int(ref["step"].values[n - 1])
+        else:  # every crack of the reference up to the pipeline run's last step, no more
+            last = int(open_group(run, "history")["step"].values[-1])
+            assert n == int(np.sum(ref["step"].values <= last))
+        for var in got.data_vars:
+            a, b = got[var].values, ref[var].values[:n]
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), f"{group}.{var}"
 
 
 def test_results_files(pipeline: dict) -> None:

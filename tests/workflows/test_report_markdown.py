@@ -1,8 +1,9 @@
 """``report.md``: every figure of a report beside its numbers and the paper's.
 
-The end-to-end check renders the report of the synthetic run store (known answers, no DEM) and
-reads the Markdown back: every figure written is shown, every image link resolves, the Table 3
-rows carry the store's known numbers beside the paper's with the right signed difference.
+The end-to-end check reads back the Markdown of the session's report of the synthetic run store
+(``mcsflow report``, ``tests/conftest.py``; known answers, no DEM): every figure written is
+shown, every image link resolves, the Table 3 rows carry the store's known numbers beside the
+paper's with the right signed difference.
 """
 
 from __future__ import annotations
@@ -13,8 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from mcsflow.analysis import analyse_store, reference
-from mcsflow.plotting import write_report
+from mcsflow.analysis import reference
 from mcsflow.plotting.report_markdown import (
     abs_diff,
     beside_paper,
@@ -24,6 +24,7 @@ from mcsflow.plotting.report_markdown import (
     report_markdown,
 )
 from tests.analysis.synthetic_store import EPS_P, SIGMA_P
+from tests.conftest import SyntheticReport
 
 IMAGE = re.compile(r"!\[[^\]]*\]\(([^)]+)\)")
 
@@ -78,10 +79,8 @@ def test_nesting_moves_every_heading_down() -> None:
 
 
 @pytest.fixture(scope="module")
-def report_dir(synthetic_store: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("md") / "run.zarr.report"
-    write_report(analyse_store(synthetic_store), out, run_info={"study": "synthetic"})
-    return out
+def report_dir(synthetic_report: SyntheticReport) -> Path:
+    return synthetic_report.out
 
 
 def test_every_figure_is_shown_and_every_link_resolves(report_dir: Path) -> None:
