@@ -3,6 +3,7 @@
 
     python3 dev.py demo    # create/refresh .venv, run the main job at a small default scale
     python3 dev.py test    # create/refresh .venv (with test + viz extras), lint, run the tests
+                           # (two pytest-xdist workers; extra arguments go to pytest)
     python3 dev.py lock    # regenerate constraints.txt from the current .venv
 
 Both setup commands install with the committed ``constraints.txt`` so every machine (and CI) gets
@@ -76,6 +77,10 @@ def demo() -> int:
     return 0
 
 
+TEST_WORKERS = 2
+"""pytest-xdist workers of ``dev.py test`` (pass ``-n 0`` for one process)."""
+
+
 def test() -> int:
     """Lint, format check and the default test suite; 'no tests ran' (exit 5) is a failure."""
     ensure_venv()
@@ -83,7 +88,12 @@ def test() -> int:
     env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".venv" / "numba-cache"))
     _run(BIN / "ruff", "check", ".")
     _run(BIN / "ruff", "format", "--check", ".")
-    rc = _run(PY, "-m", "pytest", *sys.argv[2:], check=False, env=env)
+    args = sys.argv[2:]
+    if not any(a == "-n" or a.startswith(("-n", "--numprocesses", "-pno:xdist")) for a in args):
+        # two pytest-xdist workers, one per core of the CI machine; the tests that share the
+        # session's real runs or the synthetic report run in one worker each (tests/conftest.py)
+        args = ["-n", str(TEST_WORKERS), "--dist", "loadgroup", *args]
+    rc = _run(PY, "-m", "pytest", *args, check=False, env=env)
     if rc == 5:
         _say("pytest collected no tests: that is a failure")
         return 1

@@ -15,6 +15,28 @@ import pytest
 
 from tests.run.conftest import POST_PEAK, SHORT, SMALL_STUDY, Reference, _reference
 
+GROUPS: dict[str, str] = {
+    "specimen_store": "real_runs",
+    "reference_run": "real_runs",
+    "short_reference": "real_runs",
+    "pipeline": "real_runs",
+    "live_then_killed": "real_runs",
+    "synthetic_report": "synthetic_report",
+    "synthetic_store": "synthetic_report",
+}
+"""Fixtures whose tests run in one pytest-xdist worker (``dev.py test``: ``--dist loadgroup``),
+so that each shared run or report is made once per session, not once per worker."""
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Put every test that uses a fixture of :data:`GROUPS` (directly or through another
+    fixture) into that fixture's xdist group; without xdist the mark has no effect."""
+    for item in items:
+        names = getattr(item, "fixturenames", ())
+        group = next((GROUPS[n] for n in names if n in GROUPS), None)
+        if group is not None:
+            item.add_marker(pytest.mark.xdist_group(group))
+
 
 @pytest.fixture
 def rng() -> np.random.Generator:

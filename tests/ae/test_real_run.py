@@ -31,8 +31,13 @@ def test_small_real_run_catalog(tmp_path: Path) -> None:
     assert np.all(np.isfinite(ev.mw.values))
     assert np.all(np.diff(ev.start_step.values) >= 0)
     assert np.all(ev.peak_step.values <= ev.end_step.values)
-    # 2-D moments of bond breaks in a cemented sand: Mw well inside the AE range
-    assert float(ev.mw.min()) > -10.0 and float(ev.mw.max()) < -4.0
+    # The seed spread of the small study past its peak (tests/run/test_cli_run.py: the same
+    # typical conditions at this scale, five specimens): mean Mw -6.81, sd 0.057 between
+    # specimens; the smallest event -7.58 (sd 0.089), the largest -6.02 (sd 0.14). Mean ± 3 sd
+    # and every event inside (smallest - 3 sd, largest + 3 sd):
+    mw = ev.mw.values
+    assert abs(float(np.mean(mw)) - (-6.81)) <= 3 * 0.057, float(np.mean(mw))
+    assert float(mw.min()) > -7.58 - 3 * 0.089 and float(mw.max()) < -6.02 + 3 * 0.14
     from mcsflow.io import validate_store
 
     assert validate_store(store, strict=False) == []

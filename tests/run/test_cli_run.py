@@ -99,6 +99,17 @@ SIGMA_P = (4.46e6, 0.80e6)
 E50 = (928e6, 81e6)
 EPS_P = (5.23e-3, 0.73e-3)
 
+# Mw of the analysed events (mcsflow analyse, defaults), measured over five specimens of the
+# same run (seeds 20260101 and 1-4, 2026-12-18; 33-98 events each, every Mw finite):
+#   mean Mw  -6.87 … -6.72, mean -6.81, sd 0.057
+#   min Mw   -7.71 … -7.48, mean -7.58, sd 0.089
+#   max Mw   -6.14 … -5.84, mean -6.02, sd 0.14
+# Checked against mean ± 3 sd as above: the mean Mw to ±0.17 (M0 to a factor 1.8, eq 21:
+# Mw = 2/3 log10 M0 - 6), every event inside (-7.85, -5.6); tests/ae/test_real_run.py (slow)
+# applies the same numbers to the typical conditions at this scale.
+MW_MEAN = (-6.81, 0.057)
+MW_RANGE = (-7.58 - 3 * 0.089, -6.02 + 3 * 0.14)
+
 
 def _within(value: float, ref: tuple[float, float], k: float = 3.0) -> bool:
     return abs(value - ref[0]) <= k * ref[1]
@@ -159,7 +170,8 @@ def test_real_run_mechanics_against_the_seed_spread(reference_run: Reference) ->
 
 def test_real_run_through_analyse_and_report(reference_run: Reference, tmp_path: Path) -> None:
     """The engine's store through ``mcsflow analyse`` and ``mcsflow report``: every crack is
-    in one event, and the report's Table-3 numbers are the run's own."""
+    in one event, the events' Mw within the seed spread above, and the report's Table-3
+    numbers are the run's own."""
     import shutil
 
     store = tmp_path / "run.zarr"
@@ -170,6 +182,10 @@ def test_real_run_through_analyse_and_report(reference_run: Reference, tmp_path:
     n_ev = events.sizes["event"]
     assert 0 < n_ev <= reference_run.summary["cracks"]
     assert int(events["n_cracks"].values.sum()) == reference_run.summary["cracks"]
+    mw = events["mw"].values
+    assert np.all(np.isfinite(mw))
+    assert _within(float(np.mean(mw)), MW_MEAN), float(np.mean(mw))
+    assert MW_RANGE[0] < float(mw.min()) and float(mw.max()) < MW_RANGE[1], (mw.min(), mw.max())
     rep = run_cli("report", store, "--json")
     assert rep.returncode == 0, rep.stderr
     summary = json.loads(rep.stdout.strip().splitlines()[-1])

@@ -221,25 +221,35 @@ def test_resumed_run_has_the_uninterrupted_rows(pipeline: dict, reference_run: R
     """The interrupted-then-resumed run of the pipeline is the uninterrupted run, row for row:
     its history and cracks are, bit for bit, the first rows of the session's reference run
     (tests/conftest.py: the same specimen, seed and physics, one thread, run on past 4 per mille
-    to its post-peak stop), whose rows up to 4 per mille cannot depend on where it stops."""
+    to its post-peak stop), whose rows up to 4 per mille cannot depend on where it stops. Only
+    the AE tap windows of the cracks of the last W_max steps differ: the end of the run cut
+    them (``tap_count``, and ``tap_start`` after them)."""
     import numpy as np
+    import zarr
 
     from mcsflow.io import open_group
 
     run = pipeline["work"] / "run.zarr"
-    for group, dim in (("history", "sample"), ("cracks", "crack")):
-        got = open_group(run, group).load()
-        ref = open_group(reference_run.store, group).load()
-        n = got.sizes[dim]
-        assert 0 < n < ref.sizes[dim], group
-        if group == "history":
-            assert int(got["step"].values[-1]) == int(ref["step"].values[n - 1])
-        else:  # every crack of the reference up to the pipeline run's last step, no more
-            last = int(open_group(run, "history")["step"].values[-1])
-            assert n == int(np.sum(ref["step"].values <= last))
-        for var in got.data_vars:
-            a, b = got[var].values, ref[var].values[:n]
-            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), f"{group}.{var}"
+    hist = open_group(run, "history").load()
+    ref = open_group(reference_run.store, "history").load()
+    n = hist.sizes["sample"]
+    assert 0 < n < ref.sizes["sample"]
+    for var in hist.data_vars:
+        a, b = hist[var].values, ref[var].values[:n]
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), f"history.{var}"
+    last = int(hist["step"].values[-1])
+    cracks = open_group(run, "cracks").load()
+    ref = open_group(reference_run.store, "cracks").load()
+    n = cracks.sizes["crack"]
+    assert 0 < n == int(np.sum(ref["step"].values <= last))  # every crack up to its end
+    window = int(zarr.open_group(str(run), path="ae_taps", mode="r").attrs["window_max"])
+    whole = int(np.sum(cracks["step"].values <= last - window))  # windows the end did not cut
+    assert whole > n // 2
+    for var in cracks.data_vars:
+        a, b = cracks[var].values, ref[var].values[:n]
+        if var in ("tap_count", "tap_start"):
+            a, b = a[:whole], b[:whole]
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), f"cracks.{var}"
 
 
 def test_results_files(pipeline: dict) -> None:
