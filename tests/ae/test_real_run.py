@@ -32,12 +32,13 @@ def test_small_real_run_catalog(tmp_path: Path) -> None:
     assert np.all(np.diff(ev.start_step.values) >= 0)
     assert np.all(ev.peak_step.values <= ev.end_step.values)
     # The seed spread of the small study past its peak (tests/run/test_cli_run.py: the same
-    # typical conditions at this scale, five specimens): mean Mw -6.81, sd 0.057 between
-    # specimens; the smallest event -7.58 (sd 0.089), the largest -6.02 (sd 0.14). Mean ± 3 sd
-    # and every event inside (smallest - 3 sd, largest + 3 sd):
-    mw = ev.mw.values
-    assert abs(float(np.mean(mw)) - (-6.81)) <= 3 * 0.057, float(np.mean(mw))
-    assert float(mw.min()) > -7.58 - 3 * 0.089 and float(mw.max()) < -6.02 + 3 * 0.14
+    # typical conditions at this scale, five specimens, store layout 3): mean Mw -6.84, sd
+    # 0.076 between specimens; the smallest event -7.50 (sd 0.086), the largest -6.04
+    # (sd 0.056). Mean ± 3 sd, and every finite Mw inside (smallest - 3 sd, largest + 3 sd):
+    mw = ev.mw.values[np.isfinite(ev.mw.values)]
+    assert mw.size >= 0.9 * ev.sizes["event"]
+    assert abs(float(np.mean(mw)) - (-6.84)) <= 3 * 0.076, float(np.mean(mw))
+    assert float(mw.min()) > -7.50 - 3 * 0.086 and float(mw.max()) < -6.04 + 3 * 0.056
     from mcsflow.io import validate_store
 
     assert validate_store(store, strict=False) == []

@@ -99,16 +99,17 @@ SIGMA_P = (4.46e6, 0.80e6)
 E50 = (928e6, 81e6)
 EPS_P = (5.23e-3, 0.73e-3)
 
-# Mw of the analysed events (mcsflow analyse, defaults), measured over five specimens of the
-# same run (seeds 20260101 and 1-4, 2026-12-18; 33-98 events each, every Mw finite):
-#   mean Mw  -6.87 … -6.72, mean -6.81, sd 0.057
-#   min Mw   -7.71 … -7.48, mean -7.58, sd 0.089
-#   max Mw   -6.14 … -5.84, mean -6.02, sd 0.14
-# Checked against mean ± 3 sd as above: the mean Mw to ±0.17 (M0 to a factor 1.8, eq 21:
-# Mw = 2/3 log10 M0 - 6), every event inside (-7.85, -5.6); tests/ae/test_real_run.py (slow)
-# applies the same numbers to the typical conditions at this scale.
-MW_MEAN = (-6.81, 0.057)
-MW_RANGE = (-7.58 - 3 * 0.089, -6.02 + 3 * 0.14)
+# Mw of the analysed events (mcsflow analyse, defaults; store layout 3, body taps), measured
+# over five specimens of the same run (seeds 20260101 and 1-4, 2026-12-18; 37-85 events each,
+# at most one per run without a finite Mw: 98-100 % finite):
+#   mean Mw  -6.97 … -6.78, mean -6.84, sd 0.076
+#   min Mw   -7.60 … -7.41, mean -7.50, sd 0.086
+#   max Mw   -6.08 … -5.95, mean -6.04, sd 0.056
+# Checked against mean ± 3 sd as above: the mean Mw to ±0.23 (M0 to a factor 2.2, eq 21:
+# Mw = 2/3 log10 M0 - 6), every finite Mw inside (-7.76, -5.87); tests/ae/test_real_run.py
+# (slow) applies the same numbers to the typical conditions at this scale.
+MW_MEAN = (-6.84, 0.076)
+MW_RANGE = (-7.50 - 3 * 0.086, -6.04 + 3 * 0.056)
 
 
 def _within(value: float, ref: tuple[float, float], k: float = 3.0) -> bool:
@@ -183,7 +184,9 @@ def test_real_run_through_analyse_and_report(reference_run: Reference, tmp_path:
     assert 0 < n_ev <= reference_run.summary["cracks"]
     assert int(events["n_cracks"].values.sum()) == reference_run.summary["cracks"]
     mw = events["mw"].values
-    assert np.all(np.isfinite(mw))
+    finite = np.isfinite(mw)
+    assert finite.sum() >= 0.9 * mw.size  # M0 = 0 (no Mw) is rare: 0-2 % measured
+    mw = mw[finite]
     assert _within(float(np.mean(mw)), MW_MEAN), float(np.mean(mw))
     assert MW_RANGE[0] < float(mw.min()) and float(mw.max()) < MW_RANGE[1], (mw.min(), mw.max())
     rep = run_cli("report", store, "--json")
