@@ -89,25 +89,10 @@ def main() -> None:
             key = "taps" if taps else "no_taps"
             out[f"{key}_cracks"] = sum(run.crack_counts()) - c0
             out[f"{key}_tap_rows"] = int(run.drain_taps(final=True)["crack"].size)
-    on, off = statistics.median(times[True]), statistics.median(times[False])
     out.update(
-        {
-            "n_discs": s.n_discs,
-            "n_clumps": s.n_clumps,
-            "window_max": wmax,
-            "steps": args.steps,
-            "taps_s": on,
-            "no_taps_s": off,
-            "taps_all_s": times[True],
-            "no_taps_all_s": times[False],
-            "overhead": on / off - 1.0,
-            "share_of_wall_time": (on - off) / on,
-            "taps_cpu_s": statistics.median(cpu[True]),
-            "no_taps_cpu_s": statistics.median(cpu[False]),
-            "cpu_overhead": statistics.median(cpu[True]) / statistics.median(cpu[False]) - 1.0,
-            "load_avg": os.getloadavg()[0],
-        }
+        {"n_discs": s.n_discs, "n_clumps": s.n_clumps, "window_max": wmax, "steps": args.steps}
     )
+    out.update(_compare(times, cpu))
     print(json.dumps(out))
 
 
@@ -130,22 +115,29 @@ def whole_runs(study: Study, specimen: Path, out_dir: Path, repeats: int) -> Non
             out[f"{key}_cracks"] = summary.cracks
             out[f"{key}_steps"] = summary.steps
             out[f"{key}_peak_stress_Pa"] = summary.peak_stress_Pa
-    on, off = statistics.median(times[True]), statistics.median(times[False])
-    out.update(
-        {
-            "taps_s": on,
-            "no_taps_s": off,
-            "taps_all_s": times[True],
-            "no_taps_all_s": times[False],
-            "overhead": on / off - 1.0,
-            "share_of_wall_time": (on - off) / on,
-            "taps_cpu_all_s": cpu[True],
-            "no_taps_cpu_all_s": cpu[False],
-            "cpu_overhead": statistics.median(cpu[True]) / statistics.median(cpu[False]) - 1.0,
-            "load_avg": os.getloadavg()[0],
-        }
-    )
+    out.update(_compare(times, cpu))
     print(json.dumps(out))
+
+
+def _compare(times: dict[bool, list[float]], cpu: dict[bool, list[float]]) -> dict[str, object]:
+    """Medians of the wall and CPU times with taps on (True) and off, every repeat, the
+    overheads and the load average."""
+    on, off = statistics.median(times[True]), statistics.median(times[False])
+    c_on, c_off = statistics.median(cpu[True]), statistics.median(cpu[False])
+    return {
+        "taps_s": on,
+        "no_taps_s": off,
+        "taps_all_s": times[True],
+        "no_taps_all_s": times[False],
+        "overhead": on / off - 1.0,
+        "share_of_wall_time": (on - off) / on,
+        "taps_cpu_s": c_on,
+        "no_taps_cpu_s": c_off,
+        "taps_cpu_all_s": cpu[True],
+        "no_taps_cpu_all_s": cpu[False],
+        "cpu_overhead": c_on / c_off - 1.0,
+        "load_avg": os.getloadavg()[0],
+    }
 
 
 if __name__ == "__main__":

@@ -476,6 +476,13 @@ def write_taps(D, W, P, WC, B, T, iv, step):
     iv[5] = 0
 
 
+@njit(cache=True, inline="always")
+def _add_moment(sx, sy, txx, txy, tyx, tyy, fx, fy, rx, ry):
+    """A contact force (fx, fy) [N] at arm (rx, ry) [m] added to the force sum S and the first
+    moment T_ij = Σ F_i r_j of a body."""
+    return sx + fx, sy + fy, txx + fx * rx, txy + fx * ry, tyx + fy * rx, tyy + fy * ry
+
+
 @njit(cache=True)
 def _body_rows(D, C, W, P, WC, B, T, nslot, base, step):
     """One body-tap row per slot (see :func:`write_body_taps`), each body summed in a fixed
@@ -565,14 +572,9 @@ def _body_rows(D, C, W, P, WC, B, T, nslot, base, step):
                         fx = -fx
                         fy = -fy
                     cx, cy = pair_point(min(s, o), max(s, o), d_x, d_y, d_r)
-                    rx = cx - ox
-                    ry = cy - oy
-                    sx += fx
-                    sy += fy
-                    txx += fx * rx
-                    txy += fx * ry
-                    tyx += fy * rx
-                    tyy += fy * ry
+                    sx, sy, txx, txy, tyx, tyy = _add_moment(
+                        sx, sy, txx, txy, tyx, tyy, fx, fy, cx - ox, cy - oy
+                    )
                     cnt += 1
             for q in range(b_adj_ptr[s], b_adj_ptr[s + 1]):
                 bb = b_adj[q]
@@ -595,28 +597,18 @@ def _body_rows(D, C, W, P, WC, B, T, nslot, base, step):
                 if dx * dx + dy * dy >= rr * rr:
                     cnt += 1  # a bonded pair apart (in contact: counted with its linear part)
                 cx, cy = pair_point(min(s, o), max(s, o), d_x, d_y, d_r)
-                rx = cx - ox
-                ry = cy - oy
-                sx += fx
-                sy += fy
-                txx += fx * rx
-                txy += fx * ry
-                tyx += fy * rx
-                tyy += fy * ry
+                sx, sy, txx, txy, tyx, tyy = _add_moment(
+                    sx, sy, txx, txy, tyx, tyy, fx, fy, cx - ox, cy - oy
+                )
             for q in range(wc_ptr[s], wc_ptr[s + 1]):
                 fx = wc_fx[q]
                 fy = wc_fy[q]
                 if fx == 0.0 and fy == 0.0:
                     continue
                 cx, cy = wall_point(s, wc_w[q], d_x, d_y, d_r, w_x0, w_y0, w_x1, w_y1)
-                rx = cx - ox
-                ry = cy - oy
-                sx += fx
-                sy += fy
-                txx += fx * rx
-                txy += fx * ry
-                tyx += fy * rx
-                tyy += fy * ry
+                sx, sy, txx, txy, tyx, tyy = _add_moment(
+                    sx, sy, txx, txy, tyx, tyy, fx, fy, cx - ox, cy - oy
+                )
                 cnt += 1
         r = base + k
         u_step[r] = step
