@@ -28,7 +28,11 @@ def test_small_real_run_catalog(tmp_path: Path) -> None:
     ev = xr.open_zarr(store, group="events", zarr_format=3, consolidated=False).load()
     assert int(ev.member_count.sum()) == n_cracks
     assert np.all(ev.n_cracks.values >= 1)
-    assert np.all(np.isfinite(ev.mw.values))
+    # Mw is NaN exactly where the tensor vanished (M0 = 0: docs/ae.md, a tensor at or below
+    # 1e-12 of its summed terms; forces between two source bodies cancel in eq 17)
+    no_mw = ~np.isfinite(ev.mw.values)
+    assert np.all(ev.m0.values[no_mw] == 0.0)
+    assert np.all(ev.m0.values[~no_mw] > 0.0)
     assert np.all(np.diff(ev.start_step.values) >= 0)
     assert np.all(ev.peak_step.values <= ev.end_step.values)
     # The seed spread of the small study past its peak (tests/run/test_cli_run.py: the same
