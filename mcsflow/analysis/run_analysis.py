@@ -115,15 +115,15 @@ class RunAnalysis:
                 "method": self.maps.attrs["map_method"].split(","),
                 "grid": [int(self.maps.sizes["grid_y"]), int(self.maps.sizes["grid_x"])],
             }
-        return _json_clean(out)
+        return json_clean(out)
 
 
-def _json_clean(obj: Any) -> Any:
+def json_clean(obj: Any) -> Any:
     """NaN/inf -> None and numpy scalars -> Python, so ``json.dumps`` writes valid JSON."""
     if isinstance(obj, dict):
-        return {str(k): _json_clean(v) for k, v in obj.items()}
+        return {str(k): json_clean(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
-        return [_json_clean(v) for v in obj]
+        return [json_clean(v) for v in obj]
     if isinstance(obj, np.generic):
         obj = obj.item()
     if isinstance(obj, float) and not math.isfinite(obj):

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from mcsflow.analysis.run_analysis import json_clean
 from mcsflow.calibrate.ensemble import (
     VARIABLES,
     EnsembleResult,
@@ -45,7 +46,6 @@ from mcsflow.calibrate.parameters import (
     study_value,
 )
 from mcsflow.calibrate.search import Observation, SearchConfig, SearchResult, search
-from mcsflow.calibrate.stats import json_clean
 from mcsflow.calibrate.study_toml import write_study
 from mcsflow.config.study import Study
 from mcsflow.errors import ConfigError, RunError

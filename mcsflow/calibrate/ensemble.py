@@ -25,8 +25,9 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from mcsflow.analysis.run_analysis import json_clean
 from mcsflow.calibrate.member import read_record, run_member
-from mcsflow.calibrate.stats import describe, json_clean
+from mcsflow.calibrate.stats import describe
 from mcsflow.config.study import Study
 
 MemberFn = Callable[..., dict[str, Any]]

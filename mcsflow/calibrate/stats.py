@@ -27,16 +27,3 @@ def describe(values: np.ndarray) -> dict[str, Any]:
     std = float(v.std(ddof=1))
     half = float(stats.t.ppf(0.975, n - 1)) * std / math.sqrt(n)
     return {"mean": mean, "std": std, "ci95": [mean - half, mean + half], "n": n}
-
-
-def json_clean(obj: Any) -> Any:
-    """NaN/inf -> None and numpy scalars -> Python, so ``json.dumps`` writes valid JSON."""
-    if isinstance(obj, dict):
-        return {str(k): json_clean(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [json_clean(v) for v in obj]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
