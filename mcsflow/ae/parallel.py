@@ -1,10 +1,13 @@
-"""Running the AE tasks on Dask: a loopback LocalCluster by default, or an existing scheduler."""
+"""Running the AE tasks on Dask: a loopback LocalCluster by default, or an existing scheduler.
+
+:func:`local_cluster` starts the loopback cluster; the ensembles of :mod:`mcsflow.calibrate`
+start theirs with it too."""
 
 from __future__ import annotations
 
 import contextlib
 import logging
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
 from mcsflow.ae.pipeline import Mapper
@@ -33,7 +36,36 @@ PRE_SPAWN_ENV: dict[str, str] = {
 # (NUMBA_NUM_THREADS / OMP_NUM_THREADS go in the workers' ``env`` only: distributed writes the
 # pre-spawn variables into this process's os.environ, and numba re-reads its environment at every
 # compilation, which then fails with "Cannot set NUMBA_NUM_THREADS ... once the threads have been
-# launched". dask_mapper also restores os.environ after the cluster has started.)
+# launched". local_cluster also restores os.environ after the cluster has started.)
+
+
+def local_cluster(
+    n_workers: int,
+    *,
+    numba_threads: int = 1,
+    memory_limit: str | int = LOCAL_CLUSTER_KW["memory_limit"],
+    config: Mapping[str, Any] | None = None,
+) -> Any:
+    """Start a ``distributed.LocalCluster`` of ``n_workers`` worker processes with
+    :data:`LOCAL_CLUSTER_KW` (``memory_limit`` per worker, 0: no limit; ``numba_threads`` numba
+    threads each) and :data:`PRE_SPAWN_ENV`; ``config``: more dask settings for its start.
+    ``os.environ`` is as before on return."""
+    import os
+
+    import dask
+    from dask.distributed import LocalCluster
+
+    env = {**LOCAL_CLUSTER_KW["env"], "NUMBA_NUM_THREADS": str(numba_threads)}
+    kw = {**LOCAL_CLUSTER_KW, "memory_limit": memory_limit, "env": env}
+    saved = dict(os.environ)
+    try:
+        with dask.config.set(
+            {"distributed.nanny.pre-spawn-environ": PRE_SPAWN_ENV, **(config or {})}
+        ):
+            return LocalCluster(n_workers=n_workers, silence_logs=logging.CRITICAL, **kw)
+    finally:
+        os.environ.clear()
+        os.environ.update(saved)
 
 
 @contextlib.contextmanager
@@ -46,7 +78,7 @@ def dask_mapper(workers: int | None = None, scheduler: str | None = None) -> Ite
     """
     import os
 
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
 
     logging.getLogger("distributed").setLevel(logging.ERROR)
     cluster = None
@@ -54,18 +86,7 @@ def dask_mapper(workers: int | None = None, scheduler: str | None = None) -> Ite
         if scheduler:
             client = Client(scheduler, timeout="10s")
         else:
-            n = workers if workers is not None else (os.cpu_count() or 1)
-            import dask
-
-            saved = dict(os.environ)
-            try:
-                with dask.config.set({"distributed.nanny.pre-spawn-environ": PRE_SPAWN_ENV}):
-                    cluster = LocalCluster(
-                        n_workers=n, silence_logs=logging.CRITICAL, **LOCAL_CLUSTER_KW
-                    )
-            finally:
-                os.environ.clear()
-                os.environ.update(saved)
+            cluster = local_cluster(workers if workers is not None else (os.cpu_count() or 1))
             client = Client(cluster)
     except (OSError, TimeoutError) as err:
         if cluster is not None:

@@ -16,12 +16,6 @@ from dataclasses import dataclass
 
 from mcsflow.errors import ConfigError, RunError
 
-#: glibc reads these once at process start: keep freed memory for reuse in the workers
-PRE_SPAWN_ENV: dict[str, str] = {
-    "MALLOC_TRIM_THRESHOLD_": str(1 << 28),
-    "MALLOC_MMAP_THRESHOLD_": str(1 << 25),
-}
-
 
 @dataclass(frozen=True, slots=True)
 class ClusterSpec:
@@ -58,8 +52,9 @@ class ClusterSpec:
 @contextlib.contextmanager
 def dask_client(spec: ClusterSpec) -> Iterator[object]:
     """Yield a ``distributed.Client`` for ``spec``; the LocalCluster is closed afterwards."""
-    import dask
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
+
+    from mcsflow.ae.parallel import local_cluster
 
     logging.getLogger("distributed").setLevel(logging.ERROR)
     cluster = None
@@ -68,29 +63,14 @@ def dask_client(spec: ClusterSpec) -> Iterator[object]:
         if spec.scheduler:
             client = Client(spec.scheduler, timeout="10s")
         else:
-            threads = str(spec.member_threads())
-            saved = dict(os.environ)
-            config = {
-                "distributed.nanny.pre-spawn-environ": PRE_SPAWN_ENV,
+            cluster = local_cluster(
+                spec.local_workers(),
+                numba_threads=spec.member_threads(),
+                memory_limit=0,
                 # a worker that dies (killed, out of memory) takes its task with it: the
                 # scheduler resubmits it this many times before it reports KilledWorker
-                "distributed.scheduler.allowed-failures": spec.retries,
-            }
-            try:
-                with dask.config.set(config):
-                    cluster = LocalCluster(
-                        n_workers=spec.local_workers(),
-                        threads_per_worker=1,
-                        processes=True,
-                        host="127.0.0.1",
-                        dashboard_address="127.0.0.1:0",
-                        memory_limit=0,
-                        silence_logs=logging.CRITICAL,
-                        env={"NUMBA_NUM_THREADS": threads, "OMP_NUM_THREADS": "1"},
-                    )
-            finally:
-                os.environ.clear()
-                os.environ.update(saved)
+                config={"distributed.scheduler.allowed-failures": spec.retries},
+            )
             client = Client(cluster)
     except (OSError, TimeoutError) as err:
         if cluster is not None:
