@@ -90,21 +90,21 @@ def beside_paper(s: Mapping[str, Any]) -> list[tuple[str, str, str, str]]:
             fmt(t.get("peak_stress"), 1e-6, 3, "MPa"),
             f"{t3['peak_stress']['numerical'] / 1e6:.2f} MPa "
             f"(physical {t3['peak_stress']['physical'] / 1e6:.2f})",
-            rel_diff(t.get("peak_stress"), t3["peak_stress"]["numerical"]),
+            _vs_numerical(t, "peak_stress", "peak_stress"),
         ),
         (
             "E, secant at 50 % σ_p (Table 3)",
             fmt(t.get("modulus_secant"), 1e-9, 3, "GPa"),
             f"{t3['modulus']['numerical'] / 1e9:.2f} GPa "
             f"(physical {t3['modulus']['physical'] / 1e9:.2f})",
-            rel_diff(t.get("modulus_secant"), t3["modulus"]["numerical"]),
+            _vs_numerical(t, "modulus_secant", "modulus"),
         ),
         (
             "ε_p, peak strain (Table 3)",
             fmt(t.get("peak_strain"), 1e3, 3, "‰"),
             f"{t3['peak_strain']['numerical'] * 1e3:.1f} ‰ "
             f"(physical {t3['peak_strain']['physical'] * 1e3:.1f})",
-            rel_diff(t.get("peak_strain"), t3["peak_strain"]["numerical"]),
+            _vs_numerical(t, "peak_strain", "peak_strain"),
         ),
     ]
     c = s.get("cracks", {})
@@ -203,6 +203,22 @@ def _force_rows(s: Mapping[str, Any]) -> list[tuple[str, str, str, str]]:
     return rows
 
 
+#: Table 3 rows of the stress-strain section: label, key in the summary's ``table3``, key in
+#: ``reference.TABLE3``, scale to the unit, unit, paper numerical, paper physical
+TABLE3_ROWS: tuple[tuple[str, str, str, float, str, str, str], ...] = (
+    ("σ_p", "peak_stress", "peak_stress", 1e-6, "MPa", "4.80 MPa", "4.61 MPa"),
+    ("E (secant at 50 % σ_p)", "modulus_secant", "modulus", 1e-9, "GPa", "1.42 GPa", "1.32 GPa"),
+    ("E tangent (40-60 % σ_p)", "modulus_tangent", "modulus", 1e-9, "GPa", "-", "-"),
+    ("σ_p / ε_p", "modulus_peak_secant", "modulus", 1e-9, "GPa", "1.42 GPa (4.80 / 3.4 ‰)", "-"),
+    ("ε_p", "peak_strain", "peak_strain", 1e3, "‰", "3.4 ‰", "3.5 ‰"),
+)
+
+
+def _vs_numerical(t: Mapping[str, Any], key: str, ref: str) -> str:
+    """:func:`rel_diff` of the run's ``t[key]`` against the paper's numerical ``TABLE3[ref]``."""
+    return rel_diff(t.get(key), reference.TABLE3[ref]["numerical"])
+
+
 def _section_stress_strain(s: Mapping[str, Any], figs: set[str], fdir: str) -> list[str]:
     t = s.get("table3", {})
     out = ["## Fig 5: stress-strain and Table 3", ""]
@@ -211,40 +227,13 @@ def _section_stress_strain(s: Mapping[str, Any], figs: set[str], fdir: str) -> l
         ("quantity", "this run", "paper numerical", "paper physical", "run vs numerical"),
         [
             (
-                "σ_p",
-                fmt(t.get("peak_stress"), 1e-6, 4, "MPa"),
-                "4.80 MPa",
-                "4.61 MPa",
-                rel_diff(t.get("peak_stress"), reference.TABLE3["peak_stress"]["numerical"]),
-            ),
-            (
-                "E (secant at 50 % σ_p)",
-                fmt(t.get("modulus_secant"), 1e-9, 4, "GPa"),
-                "1.42 GPa",
-                "1.32 GPa",
-                rel_diff(t.get("modulus_secant"), reference.TABLE3["modulus"]["numerical"]),
-            ),
-            (
-                "E tangent (40-60 % σ_p)",
-                fmt(t.get("modulus_tangent"), 1e-9, 4, "GPa"),
-                "-",
-                "-",
-                rel_diff(t.get("modulus_tangent"), reference.TABLE3["modulus"]["numerical"]),
-            ),
-            (
-                "σ_p / ε_p",
-                fmt(t.get("modulus_peak_secant"), 1e-9, 4, "GPa"),
-                "1.42 GPa (4.80 / 3.4 ‰)",
-                "-",
-                rel_diff(t.get("modulus_peak_secant"), reference.TABLE3["modulus"]["numerical"]),
-            ),
-            (
-                "ε_p",
-                fmt(t.get("peak_strain"), 1e3, 4, "‰"),
-                "3.4 ‰",
-                "3.5 ‰",
-                rel_diff(t.get("peak_strain"), reference.TABLE3["peak_strain"]["numerical"]),
-            ),
+                label,
+                fmt(t.get(key), scale, 4, unit),
+                numerical,
+                physical,
+                _vs_numerical(t, key, ref),
+            )
+            for label, key, ref, scale, unit, numerical, physical in TABLE3_ROWS
         ],
     )
     out.append("")
