@@ -57,6 +57,28 @@ def _add(m: FloatArray, c: FloatArray, p: int, q: int, x: float) -> None:
     m[p, q] = t
 
 
+@njit(cache=True, inline="always")
+def _hold(
+    m: FloatArray,
+    c: FloatArray,
+    base: int,
+    t0: int,
+    t1: int,
+    vxx: float,
+    vxy: float,
+    vyx: float,
+    vyy: float,
+) -> None:
+    """Add the tensor (vxx, vxy, vyx, vyy) to rows base + t of ``m`` for the steps t0 <= t < t1
+    (a row's value holds until the next row), compensated in ``c`` (:func:`_add`)."""
+    for tt in range(t0, t1):
+        p = base + tt
+        _add(m, c, p, 0, vxx)
+        _add(m, c, p, 1, vxy)
+        _add(m, c, p, 2, vyx)
+        _add(m, c, p, 3, vyy)
+
+
 @njit(cache=True)
 def accumulate_tensors(
     ev: IntArray,
@@ -113,16 +135,7 @@ def accumulate_tensors(
             tnext = t[k2] if k2 < j else tend + 1
             if tnext > tend + 1:
                 tnext = tend + 1
-            mxx = dfx * rx
-            mxy = dfx * ry
-            myx = dfy * rx
-            myy = dfy * ry
-            for tt in range(tk, tnext):
-                p = base + tt
-                _add(m, comp, p, 0, mxx)
-                _add(m, comp, p, 1, mxy)
-                _add(m, comp, p, 2, myx)
-                _add(m, comp, p, 3, myy)
+            _hold(m, comp, base, tk, tnext, dfx * rx, dfx * ry, dfy * rx, dfy * ry)
             held[e] += tnext - tk - 1
             k = k2
         i = j
@@ -152,6 +165,7 @@ def accumulate_body_tensors(
     ox: FloatArray,
     oy: FloatArray,
     ncontacts: IntArray,
+    # the event frame, in the order accumulate_tensors takes it (kernels take flat arrays)
     t0: IntArray,
     tlim: IntArray,
     xc: FloatArray,
@@ -226,12 +240,8 @@ def accumulate_body_tensors(
             vxy = mxy[i] + fx[i] * ay - ref[k, 1]
             vyx = myx[i] + fy[i] * ax - ref[k, 2]
             vyy = myy[i] + fy[i] * ay - ref[k, 3]
-            for tt in range(tk, tnext):
-                p = base + tt
-                _add(m, comp, p, 0, vxx)
-                _add(m, comp, p, 1, vxy)
-                _add(m, comp, p, 2, vyx)
-                _add(m, comp, p, 3, vyy)
+            _hold(m, comp, base, tk, tnext, vxx, vxy, vyx, vyy)
+            for p in range(base + tk, base + tnext):
                 ncon[p] += ncontacts[i]
                 mag[p] += magk[k]
             held[e] += tnext - tk - 1
