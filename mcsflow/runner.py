@@ -194,6 +194,7 @@ class CompressionRun:
         *,
         seed: int,
     ) -> None:
+        # the arguments kept as attributes, as UniaxialTest keeps its own: alike in shape only
         self.study = study
         self.store = store
         self.sim = sim

@@ -405,6 +405,7 @@ def task_events_bodies(path: str, spec: dict[str, Any]) -> dict[str, np.ndarray]
         f64["x"],
         f64["y"],
         np.ascontiguousarray(bt["n_contacts"][o], dtype=np.int64),
+        # the event frame and the outputs, in the order of the per-contact call above
         t0,
         tlim,
         np.ascontiguousarray(xc, dtype=np.float64),
@@ -422,6 +423,7 @@ def task_events_bodies(path: str, spec: dict[str, Any]) -> dict[str, np.ndarray]
     return out
 
 
+# a frozen record of fields: alike in shape only to the results of analysis/magnitude_stats.py
 @dataclass(frozen=True, slots=True)
 class EventResult:
     """Everything the catalog is built from (see :func:`mcsflow.ae.catalog.build_catalog`)."""

@@ -26,6 +26,7 @@ BONDED: tuple[str, ...] = ("sand_sand", "sand_calcite", "calcite_calcite")
 STRENGTH_FIELDS: tuple[str, ...] = ("pb_ten_mean", "pb_ten_std", "pb_coh_mean", "pb_coh_std")
 
 
+# a frozen record with one method: alike in shape only to e.g. specimen/morphology.py's
 @dataclass(frozen=True, slots=True)
 class ShapeParameter:
     """A study key searched directly within bounds (``--vary KEY=LO:HI``)."""

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import typer
 
+# the Dask options of commands/ensemble.py too: typer reads each one from the signature
 from mcsflow.commands._common import (
     FIRST_SEED,
     RETRIES,

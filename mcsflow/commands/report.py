@@ -12,6 +12,7 @@ from mcsflow.commands._common import cli_errors, print_json
 def register(app: typer.Typer) -> None:
     """Add the `report` command to the CLI."""
 
+    # registered as every command is; `analyse` takes the same store argument
     @app.command("report", help="Figures and Table 3 parameters of a finished run store.")
     @cli_errors
     def report(

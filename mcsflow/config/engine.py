@@ -12,6 +12,7 @@ from mcsflow.config.base import Section
 class EngineConfig(Section):
     """Integration and neighbour-search settings (see pfc-lpbm-and-ae.md, damping and time step)."""
 
+    # one Field per key, declared as in every section (config/specimen.py): alike in shape only
     quality_factor: float | None = Field(
         100.0,
         gt=0.0,

@@ -13,6 +13,7 @@ from mcsflow.config.base import Section
 class LoadingConfig(Section):
     """Platen-driven uniaxial compression with monitoring snapshots and a post-peak stop rule."""
 
+    # one Field per key, declared as in every section (config/specimen.py): alike in shape only
     platen_speed: float = Field(
         0.05,
         gt=0.0,

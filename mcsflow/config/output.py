@@ -10,6 +10,7 @@ from mcsflow.config.base import Section
 class OutputConfig(Section):
     """What the run writes and how often."""
 
+    # one Field per key, declared as in every section (config/ae.py): alike in shape only
     history_every: int = Field(50, ge=1, description="steps between history rows [1]")
     checkpoint_every: int = Field(
         20_000, ge=1, description="steps between checkpoints (engine state + writer marks) [1]"

@@ -241,6 +241,7 @@ class RunStore:
         return store
 
     # ---------------------------------------------------------------- writers
+    # one documented property per appendable group, each a lookup in ``writers``
     @property
     def history(self) -> GroupWriter:
         """Writer of ``history`` (dim ``sample``)."""

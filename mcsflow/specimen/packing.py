@@ -180,6 +180,7 @@ class GenesisPacker:
         self.servo = False
 
     # ------------------------------------------------------------------ helpers
+    # read-only views of the running model, one documented property per quantity
     @property
     def x(self) -> F64:
         """Disc x [m] (the engine's array)."""

@@ -59,6 +59,7 @@ F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
 
 
+# fields alike in shape to packing.py's PackingParams: another stage's numbers and defaults
 @dataclass(frozen=True, slots=True)
 class SettleParams:
     """Numbers of the frictional relaxation (SI)."""
