@@ -37,7 +37,7 @@ import numpy as np
 import numpy.typing as npt
 
 from mcsflow.materials import MaterialTable
-from mcsflow.specimen.settle import add_vessel_walls, vessel_box
+from mcsflow.specimen.settle import add_vessel_walls, pair_stresses, vessel_box
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
@@ -251,15 +251,13 @@ class GenesisPacker:
         return self._measures(b)
 
     def _measures(self, b: dict[str, float]) -> dict[str, float]:
-        xl, xr, yb, yt = vessel_box(self.sim)
-        lx, ly = xr - xl, yt - yb
-        s = self.sim.wall_stress(np.array([ly, ly, lx, lx]))
+        sx, sy = pair_stresses(self.sim)
         se, fm = b["strain_energy"], b["contact_force"]
         return {
             "ke_ratio": b["kinetic_energy"] / se if se > 0 else math.inf,
             "unbalanced_ratio": b["unbalanced_force"] / fm if fm > 0 else math.inf,
-            "stress_x": float(0.5 * (s[0] + s[1])),
-            "stress_y": float(0.5 * (s[2] + s[3])),
+            "stress_x": sx,
+            "stress_y": sy,
             "porosity": self.porosity(),
             "contacts": float(b["disc_contacts"]),
         }

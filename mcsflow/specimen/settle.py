@@ -138,7 +138,7 @@ def vessel_box(sim: Any) -> tuple[float, float, float, float]:
     return float(pos[0, 0]), float(pos[1, 0]), float(pos[2, 1]), float(pos[3, 1])
 
 
-def _pair_stresses(sim: Any) -> tuple[float, float]:
+def pair_stresses(sim: Any) -> tuple[float, float]:
     """Mean normal stress [Pa] of the left/right and of the bottom/top walls (compression +)."""
     xl, xr, yb, yt = vessel_box(sim)
     s = sim.wall_stress(np.array([yt - yb, yt - yb, xr - xl, xr - xl]))
@@ -177,7 +177,7 @@ def contact_pressure(sim: Any, c: dict[str, np.ndarray] | None = None) -> float:
 
 def _measure(sim: Any, c: dict[str, np.ndarray]) -> dict[str, float]:
     se = sim.strain_energy()
-    sx, sy = _pair_stresses(sim)
+    sx, sy = pair_stresses(sim)
     return {
         "ke_ratio": sim.kinetic_energy() / se if se > 0 else math.inf,
         "unbalanced_ratio": float(sim.unbalanced_force_ratio()),
@@ -191,7 +191,7 @@ def _servo(sim: Any, params: SettleParams, eps: float, filt: F64) -> None:
     """Set the wall velocities of the stress servo (see the module docstring); ``filt`` (2,) the
     low-passed pair stresses [Pa], updated in place."""
     xl, xr, yb, yt = vessel_box(sim)
-    filt += params.servo_filter * (np.array(_pair_stresses(sim)) - filt)
+    filt += params.servo_filter * (np.array(pair_stresses(sim)) - filt)
     sx, sy = float(filt[0]), float(filt[1])
     s0 = params.stress
     ex = min(max((s0 - sx) / s0, -params.servo_relief), 1.0)
