@@ -28,7 +28,8 @@ F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
 
 _PAIR_FIELDS = {"pi": np.int64, "pj": np.int64, "fx": np.float64, "fy": np.float64,
-                "ti": np.float64, "tj": np.float64, "in_idx": np.int64}  # fmt: skip
+                "ti": np.float64, "tj": np.float64, "in_idx": np.int64,
+                "live": np.uint8}  # fmt: skip
 WALL_SERVO_FIELDS = ("sv_target", "sv_gain", "sv_vmax", "sv_len", "sv_nx", "sv_ny")
 """Per-wall servo parameters (``kernels.quasistatic``); a gain of 0 leaves the wall alone."""
 _WC_FIELDS = {"d": np.int64, "w": np.int64, "fx": np.float64, "fy": np.float64,
@@ -137,7 +138,7 @@ class ModelBuffers:
         p = self._pairs
         P = L.Pairs(
             p["ptr"], p["pi"], p["pj"], p["fs"], p["fx"], p["fy"], p["ti"], p["tj"],
-            p["in_ptr"], p["in_idx"],
+            p["in_ptr"], p["in_idx"], p["live"],
         )  # fmt: skip
         w = self._wc
         WC = L.WallC(w["ptr"], w["d"], w["w"], w["fs"], w["fx"], w["fy"], w["tq"])

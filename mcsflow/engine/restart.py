@@ -62,6 +62,9 @@ class Restart(EventOutput):
         # checkpoints written before the quasi-static controls: pad with their defaults
         n, nw = self.state.n_discs, self.state.n_walls
         self._disc_f.setdefault("dr", np.zeros(n))
+        # written before the pair liveness flags: every pair may hold values (the next force
+        # pass writes them all)
+        self._pairs.setdefault("live", np.ones(self._pairs["pi"].shape[0], dtype=np.uint8))
         for k in WALL_SERVO_FIELDS:
             self._wall_ref.setdefault(k, np.zeros(nw))
         self._iv = np.zeros(L.IV_SIZE, dtype=np.int64)

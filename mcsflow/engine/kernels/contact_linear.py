@@ -27,6 +27,15 @@ def linear_law(overlap: float, kn: float, ks: float, mu: float, fs_old: float, d
 
 
 @njit(cache=True, inline="always")
+def pair_apart(i, j, d_x, d_y, d_r) -> bool:
+    """True when discs i and j do not touch: |x_j − x_i| ≥ R_i + R_j (the test of linear_pair)."""
+    dx = d_x[j] - d_x[i]
+    dy = d_y[j] - d_y[i]
+    rs = d_r[i] + d_r[j]
+    return dx * dx + dy * dy >= rs * rs
+
+
+@njit(cache=True, inline="always")
 def linear_pair(i, j, fs_old, dt, d_x, d_y, d_vx, d_vy, d_om, d_r, d_mat, k_emod, k_kratio,
                 k_fric):  # fmt: skip
     """Linear contact between discs i < j (disc arrays ``d_*``, class arrays ``k_*``).

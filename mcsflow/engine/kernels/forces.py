@@ -14,7 +14,7 @@ reloaded on every iteration (measured 12-24 % slower here).
 
 from numba import njit, prange
 
-from mcsflow.engine.kernels.contact_linear import linear_pair
+from mcsflow.engine.kernels.contact_linear import linear_pair, pair_apart
 from mcsflow.engine.kernels.contact_pbond import pbond_pair
 from mcsflow.engine.kernels.contact_wall import linear_wall
 
@@ -45,6 +45,7 @@ def force_pass(D, W, P, WC, B, K, npairs, nwc, nb, dt, p, nchunk, chunk_breaks):
     p_fy = P.fy
     p_ti = P.ti
     p_tj = P.tj
+    p_live = P.live
     w_x0 = W.x0
     w_y0 = W.y0
     w_x1 = W.x1
@@ -82,14 +83,28 @@ def force_pass(D, W, P, WC, B, K, npairs, nwc, nb, dt, p, nchunk, chunk_breaks):
     muw = k_fric[3]
     for c in prange(nchunk):
         for k in range(c * npairs // nchunk, (c + 1) * npairs // nchunk):
-            fs, fx, fy, ti, tj = linear_pair(p_pi[k], p_pj[k], p_fs[p, k], dt, d_x, d_y, d_vx,
-                                             d_vy, d_om, d_r, d_mat, k_emod, k_kratio,
-                                             k_fric)  # fmt: skip
+            i = p_pi[k]
+            j = p_pj[k]
+            if pair_apart(i, j, d_x, d_y, d_r):
+                # all values of an apart pair are 0: written once, when it separates
+                if p_live[k] != 0:
+                    p_fs[p, k] = 0.0
+                    p_fs[q, k] = 0.0
+                    p_fx[k] = 0.0
+                    p_fy[k] = 0.0
+                    p_ti[k] = 0.0
+                    p_tj[k] = 0.0
+                    p_live[k] = 0
+                continue
+            fs, fx, fy, ti, tj = linear_pair(i, j, p_fs[p, k], dt, d_x, d_y, d_vx, d_vy, d_om,
+                                             d_r, d_mat, k_emod, k_kratio, k_fric)  # fmt: skip
             p_fs[q, k] = fs
             p_fx[k] = fx
             p_fy[k] = fy
             p_ti[k] = ti
             p_tj[k] = tj
+            if p_live[k] == 0:
+                p_live[k] = 1
         for k in range(c * nwc // nchunk, (c + 1) * nwc // nchunk):
             fs, fx, fy, tq = linear_wall(wc_d[k], wc_w[k], wc_fs[p, k], dt, knw, ksw, muw, d_x,
                                          d_y, d_vx, d_vy, d_om, d_r, w_x0, w_y0, w_x1, w_y1, w_vx,
@@ -113,8 +128,8 @@ def force_pass(D, W, P, WC, B, K, npairs, nwc, nb, dt, p, nchunk, chunk_breaks):
             b_fy[b] = fy
             b_ti[b] = ti
             b_tj[b] = tj
-            b_brk[b] = mode
-            if mode != 0:
+            if mode != 0:  # B.brk is 0 for every intact bond (reset by the crack pass)
+                b_brk[b] = mode
                 nbrk += 1
         chunk_breaks[c] = nbrk
 
@@ -134,6 +149,7 @@ def gather_rows(lo, hi, P, WC, B, d_fx, d_fy, d_tq):
     p_tj = P.tj
     p_in_ptr = P.in_ptr
     p_in_idx = P.in_idx
+    p_live = P.live
     wc_ptr = WC.ptr
     wc_fx = WC.fx
     wc_fy = WC.fy
@@ -149,14 +165,16 @@ def gather_rows(lo, hi, P, WC, B, d_fx, d_fy, d_tq):
         fy = 0.0
         tq = 0.0
         for k in range(p_ptr[d], p_ptr[d + 1]):
-            fx -= p_fx[k]
-            fy -= p_fy[k]
-            tq += p_ti[k]
+            if p_live[k] != 0:
+                fx -= p_fx[k]
+                fy -= p_fy[k]
+                tq += p_ti[k]
         for a in range(p_in_ptr[d], p_in_ptr[d + 1]):
             k = p_in_idx[a]
-            fx += p_fx[k]
-            fy += p_fy[k]
-            tq += p_tj[k]
+            if p_live[k] != 0:
+                fx += p_fx[k]
+                fy += p_fy[k]
+                tq += p_tj[k]
         for a in range(b_adj_ptr[d], b_adj_ptr[d + 1]):
             b = b_adj[a]
             if b >= 0:  # d is the bond's first disc

@@ -56,7 +56,7 @@ Clumps = namedtuple("Clumps", "x y th vx vy om m inertia ptr mem dx dy")
 Walls = namedtuple(
     "Walls", "x0 y0 x1 y1 vx vy active xref yref sv_target sv_gain sv_vmax sv_len sv_nx sv_ny"
 )
-Pairs = namedtuple("Pairs", "ptr pi pj fs fx fy ti tj in_ptr in_idx")
+Pairs = namedtuple("Pairs", "ptr pi pj fs fx fy ti tj in_ptr in_idx live")
 WallC = namedtuple("WallC", "ptr d w fs fx fy tq")
 Bonds = namedtuple(
     "Bonds",

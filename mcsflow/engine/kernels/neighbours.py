@@ -273,6 +273,7 @@ def _carry_history(P, old_ptr, old_j, old_fs, n, p):
     ptr = P.ptr
     pj = P.pj
     fsa = P.fs
+    live = P.live
     for i in prange(n):
         a = old_ptr[i]
         b = old_ptr[i + 1]
@@ -284,6 +285,7 @@ def _carry_history(P, old_ptr, old_j, old_fs, n, p):
             if a < b and old_j[a] == j:
                 fs = old_fs[a]
             fsa[p, k] = fs
+            live[k] = 1  # the next force pass writes every value of the pair
 
 
 @njit(cache=True)
