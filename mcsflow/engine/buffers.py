@@ -27,9 +27,11 @@ from mcsflow.materials import MaterialTable
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
 
-_PAIR_FIELDS = {"pi": np.int64, "pj": np.int64, "fx": np.float64, "fy": np.float64,
-                "ti": np.float64, "tj": np.float64, "in_idx": np.int64,
+# int32 pair indices (fewer bytes per pair-step; checkpoints with int64 ones are cast on restore)
+_PAIR_FIELDS = {"pi": np.int32, "pj": np.int32, "fx": np.float64, "fy": np.float64,
+                "ti": np.float64, "tj": np.float64, "in_idx": np.int32,
                 "live": np.uint8}  # fmt: skip
+PAIR_INDEX_FIELDS = ("pi", "pj", "in_idx")
 WALL_SERVO_FIELDS = ("sv_target", "sv_gain", "sv_vmax", "sv_len", "sv_nx", "sv_ny")
 """Per-wall servo parameters (``kernels.quasistatic``); a gain of 0 leaves the wall alone."""
 _WC_FIELDS = {"d": np.int64, "w": np.int64, "fx": np.float64, "fy": np.float64,
@@ -61,7 +63,8 @@ class ModelBuffers:
     _bond_out: dict[str, np.ndarray]
     _taps: dict[str, np.ndarray]
     _badj_ptr: I64
-    _badj: I64
+    _badj: npt.NDArray[np.int32]
+    _bond_ij: tuple[npt.NDArray[np.int32], npt.NDArray[np.int32]]
 
     @property
     def step(self) -> int:
@@ -118,7 +121,9 @@ class ModelBuffers:
         # entry b: the disc is bond_i[b]; entry -1 - b: it is bond_j[b]
         role_j = np.concatenate([np.zeros(nb, dtype=bool), np.ones(nb, dtype=bool)])
         enc = np.where(role_j, -1 - ids, ids)
-        self._badj = np.ascontiguousarray(enc[order])
+        # int32 copies for the kernels (bytes per bond-step); the state keeps its int64 arrays
+        self._badj = np.ascontiguousarray(enc[order]).astype(np.int32)
+        self._bond_ij = (s.bond_i.astype(np.int32), s.bond_j.astype(np.int32))
 
     def _bundles(self) -> tuple[Any, ...]:
         s = self.state
@@ -145,7 +150,7 @@ class ModelBuffers:
         h = self._bond_hist
         o = self._bond_out
         B = L.Bonds(
-            s.bond_i, s.bond_j, s.bond_class, s.bond_rbar, s.bond_kn, s.bond_ks, s.bond_ten,
+            *self._bond_ij, s.bond_class, s.bond_rbar, s.bond_kn, s.bond_ks, s.bond_ten,
             s.bond_coh, self._tanphi, s.bond_beta, h["fn"], h["fs"], h["m"], s.bond_state,
             o["fx"], o["fy"], o["ti"], o["tj"], o["brk"], self._badj_ptr, self._badj,
         )  # fmt: skip
@@ -180,6 +185,8 @@ class ModelBuffers:
 
     def _grow_pairs(self, need: int) -> None:
         cap = int(need * 1.25) + 16
+        if cap > np.iinfo(np.int32).max:
+            raise RunError(f"engine: {need} neighbour pairs exceed the int32 pair index")
         for k in (*_PAIR_FIELDS, "fs"):
             self._pairs[k] = grow_array(self._pairs[k], cap)
 

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from mcsflow.engine.buffers import WALL_SERVO_FIELDS
+from mcsflow.engine.buffers import PAIR_INDEX_FIELDS, WALL_SERVO_FIELDS
 from mcsflow.engine.events import EventOutput
 from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.state import DemState
@@ -65,6 +65,8 @@ class Restart(EventOutput):
         # written before the pair liveness flags: every pair may hold values (the next force
         # pass writes them all)
         self._pairs.setdefault("live", np.ones(self._pairs["pi"].shape[0], dtype=np.uint8))
+        for k in PAIR_INDEX_FIELDS:  # int64 in checkpoints written before int32 pair indices
+            self._pairs[k] = self._pairs[k].astype(np.int32)
         for k in WALL_SERVO_FIELDS:
             self._wall_ref.setdefault(k, np.zeros(nw))
         self._iv = np.zeros(L.IV_SIZE, dtype=np.int64)

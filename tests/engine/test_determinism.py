@@ -65,6 +65,31 @@ def test_checkpoint_resume_bit_identical(table: MaterialTable) -> None:
     _equal(a, b)
 
 
+def test_checkpoint_with_int64_pairs_and_no_flags_resumes_bit_identical(
+    table: MaterialTable,
+) -> None:
+    """A checkpoint in the older pair layout (int64 indices, no liveness flags) continues exactly
+    like the current one."""
+    sim = bonded_specimen(table)
+    sim.run(STEPS // 3)
+    sim.drain_cracks()
+    sim.drain_taps()
+    d = sim.get_state()
+    assert d["pairs.pi"].dtype == np.int32 and "pairs.live" in d
+    old = dict(d)
+    for k in ("pairs.pi", "pairs.pj", "pairs.in_idx"):
+        old[k] = d[k].astype(np.int64)
+    del old["pairs.live"]
+    runs = []
+    for ck in (d, old):
+        r = Simulation.from_state({k: v.copy() for k, v in ck.items()}, table)
+        assert r.get_state()["pairs.in_idx"].dtype == np.int32
+        r.run(STEPS // 3)
+        runs.append(_fingerprint(r))
+    assert runs[0]["crack.step"].size > 0
+    _equal(runs[0], runs[1])
+
+
 def test_block_splitting_does_not_change_results(table: MaterialTable) -> None:
     """run(1500) equals 1500 calls of run(1) (blocks end anywhere, state is all in arrays)."""
     a = bonded_specimen(table)
