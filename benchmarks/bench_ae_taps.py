@@ -32,6 +32,7 @@ from mcsflow.engine import Simulation
 from mcsflow.engine.kernels import layout as L
 from mcsflow.loading.checks import required_window_steps, set_timestep
 from mcsflow.materials import table_from_config
+from mcsflow.runner import set_tap_rule
 from mcsflow.specimen.build import build_simulation, load_specimen
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -49,10 +50,22 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--run", type=Path, default=None, help="time whole runs, stores here")
+    ap.add_argument(
+        "--ae-taps", choices=("event", "window_max"), default=None, help="output.ae_taps"
+    )
+    ap.add_argument("--margin", type=float, default=None, help="output.ae_tap_margin")
     args = ap.parse_args()
     study = load_study(args.study)
+    out_upd: dict[str, object] = {}
+    if args.ae_taps is not None:
+        out_upd["ae_taps"] = args.ae_taps
+    if args.margin is not None:
+        out_upd["ae_tap_margin"] = args.margin
     study = study.model_copy(
-        update={"geometry": study.geometry.model_copy(update={"scale": args.scale})}
+        update={
+            "geometry": study.geometry.model_copy(update={"scale": args.scale}),
+            "output": study.output.model_copy(update=out_upd),
+        }
     )
     if args.run is not None:
         whole_runs(study, args.store, args.run, args.repeats)
@@ -63,6 +76,7 @@ def main() -> None:
     need = required_window_steps(study.ae, sim, table)
     wmax = math.ceil(study.ae.window_max_factor * need)
     sim.set_window_max(wmax)
+    set_tap_rule(study, sim, table)
     s = sim.state
     s.bond_ten[:] *= args.weaken
     s.bond_coh[:] *= args.weaken
@@ -72,6 +86,7 @@ def main() -> None:
     sim.run(args.prerun)
     sim.drain_cracks(final=False)
     sim.drain_taps(final=False)
+    sim.drain_body_taps()
     ck = sim.get_state()
     times: dict[bool, list[float]] = {True: [], False: []}
     cpu: dict[bool, list[float]] = {True: [], False: []}
@@ -89,8 +104,16 @@ def main() -> None:
             key = "taps" if taps else "no_taps"
             out[f"{key}_cracks"] = sum(run.crack_counts()) - c0
             out[f"{key}_tap_rows"] = int(run.drain_taps(final=True)["crack"].size)
+            out[f"{key}_body_tap_rows"] = int(run.drain_body_taps()["step"].size)
     out.update(
-        {"n_discs": s.n_discs, "n_clumps": s.n_clumps, "window_max": wmax, "steps": args.steps}
+        {
+            "n_discs": s.n_discs,
+            "n_clumps": s.n_clumps,
+            "window_max": wmax,
+            "steps": args.steps,
+            "ae_taps": study.output.ae_taps,
+            "ae_tap_margin": study.output.ae_tap_margin,
+        }
     )
     out.update(_compare(times, cpu))
     print(json.dumps(out))

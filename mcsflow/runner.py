@@ -19,6 +19,7 @@ This module composes every layer, so only the CLI and workflows import it.
 from __future__ import annotations
 
 import contextlib
+import json
 import math
 import os
 import shutil
@@ -33,15 +34,22 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numba
 import numpy as np
 
+from mcsflow.ae.pipeline import TAP_RULE_KEYS
 from mcsflow.config.study import Study
 from mcsflow.engine import Simulation
 from mcsflow.engine.diagnostics import ContactSource, contacts_table
 from mcsflow.errors import InputFileError, RunError
 from mcsflow.io import RunStore
-from mcsflow.loading.checks import check_ae_window, required_window_steps, set_timestep
+from mcsflow.loading.checks import (
+    bond_source_radii,
+    bond_window_steps,
+    check_ae_window,
+    required_window_steps,
+    set_timestep,
+)
 from mcsflow.loading.rules import MonitoringPoints, StopRule
 from mcsflow.loading.uniaxial import Probe, UniaxialTest
-from mcsflow.materials import table_from_config
+from mcsflow.materials import MaterialTable, table_from_config
 
 if TYPE_CHECKING:
     from mcsflow.specimen.build import Specimen
@@ -390,7 +398,39 @@ def prepare(
         wmax = max(wmax, 1)
     need = check_ae_window(wmax, study.ae, sim, table)
     sim.set_window_max(wmax)
+    set_tap_rule(study, sim, table)
     return Prepared(spec, sim, need)
+
+
+def set_tap_rule(study: Study, sim: Simulation, table: MaterialTable) -> None:
+    """``output.ae_taps`` on ``sim``: the per-bond crack windows d of the ``[ae]`` rule, tap
+    steps ceil(``output.ae_tap_margin`` × d) and source radii (docs/ae.md "How long a body is
+    tapped")."""
+    if study.output.ae_taps == "window_max":
+        sim.set_tap_rule("window_max")
+        return
+    dur = bond_window_steps(study.ae, sim, table)
+    tap = np.ceil(study.output.ae_tap_margin * dur * (1.0 - 1e-12)).astype(np.int64)
+    sim.set_tap_rule(
+        "event",
+        durations=dur,
+        tap_steps=np.maximum(tap, dur),
+        radii=bond_source_radii(sim),
+        cluster=study.ae.cluster,
+        cluster_radii=study.ae.cluster_radii,
+    )
+
+
+def tap_attrs(study: Study) -> dict[str, object]:
+    """``ae_taps`` attrs that say how long the body taps ran (docs/store-layout.md)."""
+    out: dict[str, object] = {"tap_rule": study.output.ae_taps}
+    if study.output.ae_taps == "event":
+        ae = study.ae
+        out.update(
+            tap_margin=float(study.output.ae_tap_margin),
+            tap_ae=json.dumps({k: getattr(ae, k) for k in TAP_RULE_KEYS}),
+        )
+    return out
 
 
 def _uniaxial(study: Study, sim: Simulation) -> UniaxialTest:
@@ -429,7 +469,9 @@ def start_run(
     )
     try:
         store.write_group("specimen", prep.specimen.to_dataset())
-        store.set_group_attrs("ae_taps", window_max=sim.window_max, timestep=sim.dt)
+        store.set_group_attrs(
+            "ae_taps", window_max=sim.window_max, timestep=sim.dt, **tap_attrs(study)
+        )
         store.set_group_attrs("cracks", timestep=sim.dt)
         test = _uniaxial(study, sim)
         log(f"relaxing {study.loading.relax_steps} steps without side walls (dt = {sim.dt:.3g} s)")

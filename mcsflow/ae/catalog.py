@@ -9,7 +9,7 @@ import xarray as xr
 
 from mcsflow import __version__
 from mcsflow.ae.magnitude import energy_magnitude, moment_magnitude, source_type_2d
-from mcsflow.ae.pipeline import LAYOUT1_NOTE, EventResult
+from mcsflow.ae.pipeline import LAYOUT1_NOTE, TAP_RULE_KEYS, EventResult
 from mcsflow.ae.tensor import CUT_BY_RUN_END, CUT_BY_WINDOW_MAX
 from mcsflow.registry import apply_attrs
 
@@ -145,7 +145,21 @@ def build_catalog(res: EventResult) -> xr.Dataset:
 
 def _layout_note(res: EventResult) -> str:
     if res.inputs.body_taps:
-        return "store layout 3: body ids, body taps (per-body force sums at every step)"
+        note = "store layout 3: body ids, body taps (per-body force sums at every step)"
+        if res.inputs.tap_rule != "event":
+            return note + "; each body tapped W_max steps after each of its cracks"
+        note += (
+            "; each body tapped while its crack's group of the recorded [ae] rule needed it "
+            "(ae_taps attr tap_ae)"
+        )
+        cfg = res.config
+        used = {k: getattr(cfg, k) for k in TAP_RULE_KEYS}
+        if res.inputs.tap_ae and json.loads(res.inputs.tap_ae) != used:
+            note += (
+                "; this analysis uses other window or cluster rules, so some events may need "
+                "taps that were not recorded: they are flagged truncated = 2"
+            )
+        return note
     if res.inputs.bodies:
         return "store layout 2: body ids and body-wide per-contact taps"
     return LAYOUT1_NOTE

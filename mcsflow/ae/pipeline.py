@@ -63,6 +63,9 @@ LAYOUT1_NOTE = (
     "during a window are missing); re-run the study for body-wide taps"
 )
 
+#: the ``[ae]`` keys the engine's event taps are grouped by (``ae_taps`` attr ``tap_ae``)
+TAP_RULE_KEYS = ("window", "window_steps", "window_time", "cluster", "cluster_radii")
+
 #: ``mapper(fn, items)`` runs ``fn(*item)`` for every item and returns the results in order
 Mapper = Callable[[Callable[..., Any], Sequence[tuple[Any, ...]]], list[Any]]
 
@@ -83,6 +86,8 @@ class RunInputs:
     n_taps: int
     bodies: bool  # the store carries body ids (layout 2); else discs stand for bodies
     body_steps: IntArray | None = None  # ae_body_taps.step (layout 3); None: per-contact taps
+    tap_rule: str = "window_max"  # ae_taps attr tap_rule (absent: window_max)
+    tap_ae: str = ""  # ae_taps attr tap_ae: the [ae] rules the event taps were grouped by
 
     @property
     def body_taps(self) -> bool:
@@ -132,6 +137,8 @@ def load_inputs(path: str | os.PathLike[str]) -> RunInputs:
         n_taps=n_taps,
         bodies=bodies,
         body_steps=body_steps,
+        tap_rule=str(taps.attrs.get("tap_rule", "window_max")),
+        tap_ae=str(taps.attrs.get("tap_ae", "")),
     )
 
 
@@ -332,12 +339,21 @@ def task_events_bodies(path: str, spec: dict[str, Any]) -> dict[str, np.ndarray]
     span = int(b_step.max()) + wmax + 2 if b_step.size else 1
     bkey = b_body * span + b_step
 
+    # end of the run of consecutive steps each row belongs to (a body's taps can stop and
+    # start again: ae_taps = "event")
+    brk = np.ones(b_step.shape[0], dtype=bool)
+    if b_step.size:
+        brk[:-1] = (b_body[1:] != b_body[:-1]) | (b_step[1:] != b_step[:-1] + 1)
+    run_of = np.cumsum(brk) - brk  # index of the run each row is in
+    run_end = b_step[np.flatnonzero(brk)][run_of] if b_step.size else b_step
+
     def last_row(body: IntArray, lo: IntArray, hi: IntArray) -> IntArray:
-        """Last step in [lo, hi] with a row of ``body`` (-1: none)."""
-        j = np.searchsorted(bkey, body * span + hi, side="right") - 1
-        ok = (j >= 0) & (b_body[np.maximum(j, 0)] == body)
-        st = np.where(ok, b_step[np.maximum(j, 0)], -1)
-        return np.where(st >= lo, st, -1)
+        """Last step of the unbroken rows of ``body`` from step lo, at most hi (-1: no row
+        at lo)."""
+        j = np.searchsorted(bkey, body * span + lo, side="left")
+        jj = np.minimum(j, max(b_step.size - 1, 0))
+        ok = (j < b_step.size) & (b_body[jj] == body) & (b_step[jj] == lo)
+        return np.where(ok, np.minimum(run_end[jj], hi), -1)
 
     # coverage of each crack: its bodies' rows from its step (no rows at all: taps off)
     hi = crack_step + wmax

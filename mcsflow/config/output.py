@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import Field
 
 from mcsflow.config.base import Section
@@ -30,4 +32,18 @@ class OutputConfig(Section):
         description="W_max: steps after each crack for which the contact forces of its source "
         "bodies are recorded; upper bound of any AE window; 0: ae.window_max_factor times the "
         "longest crack window of the [ae] rule [1]",
+    )
+    ae_taps: Literal["event", "window_max"] = Field(
+        "event",
+        description="how long the source bodies of a crack are tapped: 'event' while the "
+        "crack's event (grouped by the [ae] rule) needs them, up to ae_tap_margin crack windows "
+        "after each of its cracks; 'window_max' W_max steps after each crack (covers any "
+        "re-clustering of the cracks)",
+    )
+    ae_tap_margin: float = Field(
+        3.0,
+        ge=1.0,
+        description="ae_taps = 'event': a group's bodies are tapped until max over its cracks "
+        "of step + ae_tap_margin x the crack's window (room for windows extended to hold "
+        "their peak) [1]",
     )

@@ -62,7 +62,16 @@ _TAP_FIELDS = {
     "u_step": np.int64, "u_body": np.int64, "u_fx": np.float64, "u_fy": np.float64,
     "u_mxx": np.float64, "u_mxy": np.float64, "u_myx": np.float64, "u_myy": np.float64,
     "u_x": np.float64, "u_y": np.float64, "u_nc": np.int64,
+    "b_group": np.int64, "b_gnext": np.int64, "b_ring": np.int64, "b_rnext": np.int64,
+    "b_last": np.int64,
+    "g_head": np.int64, "g_rhead": np.int64, "g_n": np.int64, "g_end": np.int64,
+    "g_tap": np.int64, "g_x0": np.float64, "g_y0": np.float64, "g_x1": np.float64,
+    "g_y1": np.float64, "g_rad": np.float64,
+    "k_dur": np.int64, "k_tap": np.int64, "k_rad": np.float64,
 }  # fmt: skip
+#: per-body / per-group tap-group arrays and their fill value (-1: none)
+_GROUP_FILL = {"b_group": -1, "b_gnext": -1, "b_ring": -1, "b_rnext": -1, "b_last": 0,
+               "g_head": -1, "g_rhead": -1}  # fmt: skip
 _U_FIELDS = {"step": "u_step", "body": "u_body", "fx": "u_fx", "fy": "u_fy", "mxx": "u_mxx",
              "mxy": "u_mxy", "myx": "u_myx", "myy": "u_myy", "x": "u_x", "y": "u_y",
              "n_contacts": "u_nc"}  # fmt: skip
@@ -84,8 +93,73 @@ class EventOutput(ModelBuffers):
         nbody = self.state.n_discs + self.state.n_clumps
         caps = {"c": cap_c, "a": cap_a, "t": cap_t, "s": max(1, nbody), "b": max(1, nbody)}
         caps["u"] = cap_t
+        caps["g"] = max(1, nbody) + 1
+        caps["k"] = 0
         self._taps = {k: np.zeros(caps[k[0]], dtype=dt) for k, dt in _TAP_FIELDS.items()}
         self._taps["b_slot"][:] = -1
+        for k, v in _GROUP_FILL.items():
+            self._taps[k][:] = v
+
+    def _pad_taps(self) -> None:
+        """Add the tap-group arrays a checkpoint written before them lacks (it resumes with
+        the fixed W_max rule, iv[IV_TAP_RULE] = 0, as it was written)."""
+        nbody = self.state.n_discs + self.state.n_clumps
+        caps = {"b": max(1, nbody), "g": max(1, nbody) + 1, "k": 0}
+        for k, dt in _TAP_FIELDS.items():
+            if k not in self._taps:
+                self._taps[k] = np.full(caps[k[0]], _GROUP_FILL.get(k, 0), dtype=dt)
+
+    def set_tap_rule(
+        self,
+        rule: str,
+        *,
+        durations: npt.NDArray[np.int64] | None = None,
+        tap_steps: npt.NDArray[np.int64] | None = None,
+        radii: npt.NDArray[np.float64] | None = None,
+        cluster: str = "contact",
+        cluster_radii: float = 3.0,
+    ) -> None:
+        """How long the source bodies of a crack are tapped (before any crack).
+
+        ``"window_max"``: W_max steps after each of the body's cracks (every re-clustering of
+        the cracks is covered up to W_max).  ``"event"``: as long as the crack's group needs
+        them: cracks are grouped as the ``[ae]`` rule ``cluster`` clusters them (coarser: a
+        crack joins every live group it could join, and they merge), and a group's bodies are
+        tapped until max over its cracks of step + ``tap_steps[bond]``, at most W_max after the
+        body's latest crack (docs/ae.md "How long a body is tapped").  Per bond (n_bonds,):
+        ``durations`` the crack window d [steps] of the rule (a group stays open to new cracks
+        until max(step + d)), ``tap_steps`` >= ``durations``, ``radii`` the larger source radius
+        R_max [m] (``distance`` rule: a crack joins groups whose box of crack points lies within
+        ``cluster_radii`` × R_max).
+        """
+        if self._iv[L.IV_CRACKS_TOTAL] > 0:
+            raise RunError("set_tap_rule: cracks were already recorded with the old rule")
+        if rule == "window_max":
+            self._iv[L.IV_TAP_RULE] = L.TAP_WINDOW_MAX
+            return
+        if rule != "event":
+            raise RunError(f"output.ae_taps: must be 'event' or 'window_max', got {rule!r}")
+        if cluster not in L.TAP_CLUSTER_RULES:
+            raise RunError(f"ae.cluster: unknown rule {cluster!r}")
+        nb = self.state.n_bonds
+        arrs = []
+        for name, a, dt in (("durations", durations, np.int64), ("tap_steps", tap_steps, np.int64),
+                            ("radii", radii, np.float64)):  # fmt: skip
+            if a is None or np.shape(a) != (nb,):
+                raise RunError(f"set_tap_rule: {name} must have one value per bond ({nb})")
+            arrs.append(np.ascontiguousarray(a, dtype=dt))
+        dur, tap, rad = arrs
+        if nb and (dur.min() < 0 or np.any(tap < dur)):
+            raise RunError("set_tap_rule: need 0 <= durations <= tap_steps")
+        self._taps["k_dur"], self._taps["k_tap"], self._taps["k_rad"] = dur, tap, rad
+        self._iv[L.IV_TAP_RULE] = L.TAP_EVENT
+        self._iv[L.IV_TAP_CLUSTER] = L.TAP_CLUSTER_RULES.index(cluster)
+        self._fp[L.FP_TAP_RADII] = float(cluster_radii)
+
+    @property
+    def tap_rule(self) -> str:
+        """``"event"`` or ``"window_max"`` (see :meth:`set_tap_rule`)."""
+        return "event" if self._iv[L.IV_TAP_RULE] == L.TAP_EVENT else "window_max"
 
     def _grow_taps(self, need: int) -> None:
         t = self._taps
@@ -110,8 +184,8 @@ class EventOutput(ModelBuffers):
         while new_u < 2 * need_u or new_u - nu < room:
             new_u *= 2
         for k in t:
-            if k[0] in "sb":
-                continue  # one slot per body: never grows
+            if k[0] in "sbgk":
+                continue  # per body, group or bond: never grows
             cap = {"c": new_c, "a": new_a, "t": new_t, "u": new_u}[k[0]]
             if t[k].shape[0] != cap:
                 t[k] = grow_array(t[k], cap)

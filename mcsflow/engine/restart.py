@@ -59,6 +59,7 @@ class Restart(EventOutput):
         self._disc_f, self._pairs, self._wc = groups["disc"], groups["pairs"], groups["wc"]
         self._wall_ref, self._bond_hist, self._bond_out = groups["wall"], groups["bh"], groups["bo"]
         self._taps = groups["taps"]
+        self._pad_taps()
         # checkpoints written before the quasi-static controls: pad with their defaults
         n, nw = self.state.n_discs, self.state.n_walls
         self._disc_f.setdefault("dr", np.zeros(n))

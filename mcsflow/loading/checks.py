@@ -70,21 +70,41 @@ def wave_speeds(sim: Simulation, table: MaterialTable) -> F64:
     return out
 
 
+def bond_source_radii(sim: Simulation) -> F64:
+    """R_max of each installed bond's crack (n_bonds,) [m]: the larger source radius of its
+    two discs (:func:`source_radii`), as the analysis takes it from ``cracks.radius_*``."""
+    r = source_radii(sim)
+    s = sim.state
+    return np.maximum(r[s.bond_i], r[s.bond_j])
+
+
+def bond_window_steps(ae: AEConfig, sim: Simulation, table: MaterialTable) -> npt.NDArray[np.int64]:
+    """The crack window d [steps] the ``[ae]`` rule gives each installed bond (n_bonds,):
+    ``steps``: ``window_steps``; ``time``: ceil(``window_time`` / Δt); ``shear_wave``:
+    ceil(2 R_max / (0.5 V_s) / Δt), R_max from :func:`bond_source_radii`, V_s of the slower
+    source material (as :func:`mcsflow.ae.windows.crack_durations` computes it per crack)."""
+    s = sim.state
+    nb = s.n_bonds
+    if ae.window == "steps":
+        return np.full(nb, int(ae.window_steps), dtype=np.int64)
+    dt = sim.dt
+    if ae.window == "time":
+        return np.full(nb, math.ceil(ae.window_time / dt * (1.0 - 1e-9)), dtype=np.int64)
+    if nb == 0:
+        return np.zeros(0, dtype=np.int64)
+    vs = wave_speeds(sim, table)
+    td = 2.0 * bond_source_radii(sim) / (0.5 * np.minimum(vs[s.bond_i], vs[s.bond_j]))
+    return np.ceil(td / dt * (1.0 - 1e-9)).astype(np.int64)
+
+
 def required_window_steps(ae: AEConfig, sim: Simulation, table: MaterialTable) -> int:
     """The longest crack window [steps] the ``[ae]`` rule can ask for on this specimen."""
     if ae.window == "steps":
         return int(ae.window_steps)
-    dt = sim.dt
     if ae.window == "time":
-        return math.ceil(ae.window_time / dt * (1.0 - 1e-9))
-    s = sim.state
-    if s.n_bonds == 0:
-        return 0
-    r = source_radii(sim)
-    vs = wave_speeds(sim, table)
-    i, j = s.bond_i, s.bond_j
-    td = 2.0 * np.maximum(r[i], r[j]) / (0.5 * np.minimum(vs[i], vs[j]))
-    return int(np.ceil(np.max(td) / dt * (1.0 - 1e-9)))
+        return math.ceil(ae.window_time / sim.dt * (1.0 - 1e-9))
+    d = bond_window_steps(ae, sim, table)
+    return int(d.max()) if d.size else 0
 
 
 def check_ae_window(window_max: int, ae: AEConfig, sim: Simulation, table: MaterialTable) -> int:

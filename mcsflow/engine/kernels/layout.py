@@ -28,7 +28,15 @@ IV_SERVO = 17  # 1: the wall stress servo runs after each force pass (W.sv_*)
 IV_NSLOT = 18  # tapped bodies (body-tap slots in use)
 IV_NBTAP = 19  # rows in the body-tap buffer
 IV_NEED_U = 20  # body-tap rows asked for by a NEED_TAPS status
-IV_SIZE = 21
+IV_TAP_RULE = 21  # body taps last: 0 W_max after each crack; 1 while the crack's group needs them
+IV_TAP_CLUSTER = 22  # grouping rule of IV_TAP_RULE = 1: 0 shared body, 1 contact, 2 distance
+IV_NGROUP = 23  # live tap groups (IV_TAP_RULE = 1)
+IV_SIZE = 24
+
+#: values of iv[IV_TAP_RULE] and iv[IV_TAP_CLUSTER]
+TAP_WINDOW_MAX = 0
+TAP_EVENT = 1
+TAP_CLUSTER_RULES = ("shared_disc", "contact", "distance")
 
 # float64 parameters `fp`
 FP_DT = 0
@@ -39,7 +47,8 @@ FP_GY = 4
 FP_VMAX = 5
 FP_DRMAX = 6  # largest radius increment per step of the growth [m]
 FP_GROWN = 7  # radius growth since the last neighbour rebuild [m]
-FP_SIZE = 8
+FP_TAP_RADII = 8  # distance grouping of the body taps: multiple of the larger source radius [1]
+FP_SIZE = 9
 
 # status codes
 ST_OK = 0
@@ -67,6 +76,9 @@ Taps = namedtuple(
     "c_step c_bond c_i c_j c_mode c_x c_y c_fn c_fs c_m "
     "t_crack t_source t_other t_offset t_fx t_fy t_cx t_cy t_rfx t_rfy "
     "a_crack a_source a_other a_step0 a_rfx a_rfy a_pair a_bond "
-    "s_body s_until b_slot u_step u_body u_fx u_fy u_mxx u_mxy u_myx u_myy u_x u_y u_nc",
+    "s_body s_until b_slot u_step u_body u_fx u_fy u_mxx u_mxy u_myx u_myy u_x u_y u_nc "
+    "b_group b_gnext b_ring b_rnext b_last "
+    "g_head g_rhead g_n g_end g_tap g_x0 g_y0 g_x1 g_y1 g_rad "
+    "k_dur k_tap k_rad",
 )
 Classes = namedtuple("Classes", "emod kratio fric")

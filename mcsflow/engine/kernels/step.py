@@ -156,7 +156,7 @@ def run_block(D, C, W, P, WC, B, T, K, iv, fp, nsteps):
         for c in range(L.NCHUNK):
             nbrk += chunk_breaks[c]
         if nbrk > 0:
-            need = process_cracks(D, C, W, P, WC, B, T, iv, nb, L.NCHUNK, chunk_breaks, step, p)
+            need = process_cracks(D, C, W, P, WC, B, T, iv, fp, nb, L.NCHUNK, chunk_breaks, step, p)
             if need > 0:
                 status = L.ST_NEED_TAPS
                 break
