@@ -204,7 +204,13 @@ class EventOutput(ModelBuffers):
         if nu == 0:
             return
         t = self._taps
-        order = np.lexsort((t["u_body"][:nu], t["u_step"][:nu]))
+        step, body = t["u_step"][:nu], t["u_body"][:nu]
+        # the kernel keeps its slots in body order, so the rows come in (step, body) order;
+        # rows of an older saved state may not
+        ordered = bool(
+            np.all((step[1:] > step[:-1]) | ((step[1:] == step[:-1]) & (body[1:] > body[:-1])))
+        )
+        order = slice(0, nu) if ordered else np.lexsort((body, step))
         self._pending_body.append(
             {
                 c: t[f][order].astype(_BODY_TAP_DTYPES.get(c, np.float64))

@@ -302,15 +302,29 @@ def _open_body(d, gid, step, D, C, W, P, WC, B, T, iv):
 
 
 @njit(cache=True)
+def _new_slot(bid, until, T, iv):
+    """A body-tap slot for body ``bid``, inserted so that the slots stay in body order (the
+    rows of a step are then written in body order: nothing to sort when they are collected)."""
+    k = iv[L.IV_NSLOT]
+    while k > 0 and T.s_body[k - 1] > bid:
+        T.s_body[k] = T.s_body[k - 1]
+        T.s_until[k] = T.s_until[k - 1]
+        T.b_slot[T.s_body[k]] = k
+        k -= 1
+    T.s_body[k] = bid
+    T.s_until[k] = until
+    T.b_slot[bid] = k
+    iv[L.IV_NSLOT] += 1
+
+
+@njit(cache=True)
 def open_body_tap(bid, step, T, iv):
     """Tap body ``bid`` from ``step`` to ``step`` + W_max (a slot; an open one is extended)."""
     k = T.b_slot[bid]
     if k < 0:
-        k = iv[L.IV_NSLOT]
-        T.s_body[k] = bid
-        T.b_slot[bid] = k
-        iv[L.IV_NSLOT] = k + 1
-    T.s_until[k] = step + iv[L.IV_WMAX]
+        _new_slot(bid, step + iv[L.IV_WMAX], T, iv)
+    else:
+        T.s_until[k] = step + iv[L.IV_WMAX]
 
 
 # ----------------------------------------------------------------------- tap groups
@@ -499,11 +513,7 @@ def _tap_until(bid, until, T, iv):
     """Tap body ``bid`` through step ``until`` (a slot; an open one is only extended)."""
     k = T.b_slot[bid]
     if k < 0:
-        k = iv[L.IV_NSLOT]
-        T.s_body[k] = bid
-        T.b_slot[bid] = k
-        iv[L.IV_NSLOT] = k + 1
-        T.s_until[k] = until
+        _new_slot(bid, until, T, iv)
     elif until > T.s_until[k]:
         T.s_until[k] = until
 
