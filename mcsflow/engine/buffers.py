@@ -19,7 +19,7 @@ import numpy.typing as npt
 
 from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.kernels.step import do_rebuild
-from mcsflow.engine.kernels.taps import relink_taps
+from mcsflow.engine.kernels.tap_geometry import relink_taps
 from mcsflow.engine.state import DemState
 from mcsflow.errors import RunError
 from mcsflow.materials import MaterialTable

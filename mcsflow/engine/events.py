@@ -17,7 +17,8 @@ import numpy.typing as npt
 from mcsflow.engine.bodies import THICKNESS_M
 from mcsflow.engine.buffers import ModelBuffers, grow_array
 from mcsflow.engine.kernels import layout as L
-from mcsflow.engine.kernels.taps import body_ids, bond_strain_energy
+from mcsflow.engine.kernels.tap_geometry import body_ids
+from mcsflow.engine.kernels.taps import bond_strain_energy
 from mcsflow.errors import RunError
 from mcsflow.materials import Material, poisson_from_kratio, shear_wave_speed
 

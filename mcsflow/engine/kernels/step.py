@@ -18,11 +18,13 @@ import numpy as np
 from numba import njit
 
 from mcsflow.engine.kernels import layout as L
+from mcsflow.engine.kernels.body_taps import write_body_taps
 from mcsflow.engine.kernels.forces import force_pass, gather
 from mcsflow.engine.kernels.motion import first_bad, move_clumps, move_discs, move_walls
 from mcsflow.engine.kernels.neighbours import needs_rebuild, rebuild, walls_moved
 from mcsflow.engine.kernels.quasistatic import grow_radii, servo_walls
-from mcsflow.engine.kernels.taps import process_cracks, relink_taps, write_body_taps, write_taps
+from mcsflow.engine.kernels.tap_geometry import relink_taps
+from mcsflow.engine.kernels.taps import process_cracks, write_taps
 
 
 @njit(cache=True)
