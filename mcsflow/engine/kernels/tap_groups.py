@@ -110,34 +110,33 @@ def _group_merge(T, iv, g, h):
     return h if g == last else g
 
 
-@njit(cache=True)
-def _group_add_member(T, iv, g, body):
-    """Body joins group g as a source (merging g with the body's live group); returns g's id."""
-    h = T.b_group[body]
+@njit(cache=True, inline="always")
+def _group_add(T, iv, g, body, b_of, b_next, g_head):
+    """Body joins one of group g's lists (``b_of``/``b_next``/``g_head``: the source list or
+    the contact-ring list); a body already in another live group's list merges the two.
+    Returns g's id after any merge."""
+    h = b_of[body]
     if h == g:
         return g
     if h >= 0:
         return _group_merge(T, iv, g, h)
-    T.b_group[body] = g
-    T.b_gnext[body] = T.g_head[g]
-    T.g_head[g] = body
+    b_of[body] = g
+    b_next[body] = g_head[g]
+    g_head[g] = body
     T.g_n[g] += 1
     return g
+
+
+@njit(cache=True)
+def _group_add_member(T, iv, g, body):
+    """Body joins group g as a source (merging g with the body's live group); returns g's id."""
+    return _group_add(T, iv, g, body, T.b_group, T.b_gnext, T.g_head)
 
 
 @njit(cache=True)
 def _group_add_ring(T, iv, g, body):
     """Body enters group g's contact ring (a body in two live rings merges them)."""
-    h = T.b_ring[body]
-    if h == g:
-        return g
-    if h >= 0:
-        return _group_merge(T, iv, g, h)
-    T.b_ring[body] = g
-    T.b_rnext[body] = T.g_rhead[g]
-    T.g_rhead[g] = body
-    T.g_n[g] += 1
-    return g
+    return _group_add(T, iv, g, body, T.b_ring, T.b_rnext, T.g_rhead)
 
 
 @njit(cache=True)
