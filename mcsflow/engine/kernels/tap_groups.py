@@ -74,6 +74,18 @@ def _group_new(T, iv, step, x, y, rad, end, tap):
     return g
 
 
+@njit(cache=True, inline="always")
+def _splice(g, h, b_of, b_next, g_head):
+    """Move every body of group h's list (source list or contact ring) to the head of g's."""
+    b = g_head[h]
+    while b >= 0:
+        nxt = b_next[b]
+        b_of[b] = g
+        b_next[b] = g_head[g]
+        g_head[g] = b
+        b = nxt
+
+
 @njit(cache=True)
 def _group_merge(T, iv, g, h):
     """Merge live groups g and h (the smaller into the larger); returns the surviving id."""
@@ -81,20 +93,8 @@ def _group_merge(T, iv, g, h):
         return g
     if T.g_n[h] > T.g_n[g]:
         g, h = h, g
-    b = T.g_head[h]
-    while b >= 0:
-        nxt = T.b_gnext[b]
-        T.b_group[b] = g
-        T.b_gnext[b] = T.g_head[g]
-        T.g_head[g] = b
-        b = nxt
-    b = T.g_rhead[h]
-    while b >= 0:
-        nxt = T.b_rnext[b]
-        T.b_ring[b] = g
-        T.b_rnext[b] = T.g_rhead[g]
-        T.g_rhead[g] = b
-        b = nxt
+    _splice(g, h, T.b_group, T.b_gnext, T.g_head)
+    _splice(g, h, T.b_ring, T.b_rnext, T.g_rhead)
     T.g_n[g] += T.g_n[h]
     T.g_end[g] = max(T.g_end[g], T.g_end[h])
     T.g_tap[g] = max(T.g_tap[g], T.g_tap[h])
