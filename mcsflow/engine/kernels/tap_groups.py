@@ -139,6 +139,17 @@ def _group_add_ring(T, iv, g, body):
     return _group_add(T, iv, g, body, T.b_ring, T.b_rnext, T.g_rhead)
 
 
+@njit(cache=True, inline="always")
+def _release(head, b_of, b_next):
+    """Unlink every body of one list (source list or contact ring) starting at ``head``."""
+    b = head
+    while b >= 0:
+        nxt = b_next[b]
+        b_of[b] = -1
+        b_next[b] = -1
+        b = nxt
+
+
 @njit(cache=True)
 def groups_expire(T, iv, step):
     """Remove the groups no crack of ``step`` can join (nominal end < step); their bodies keep
@@ -146,18 +157,8 @@ def groups_expire(T, iv, step):
     for g in range(iv[L.IV_NGROUP] - 1, -1, -1):
         if T.g_end[g] >= step:
             continue
-        b = T.g_head[g]
-        while b >= 0:
-            nxt = T.b_gnext[b]
-            T.b_group[b] = -1
-            T.b_gnext[b] = -1
-            b = nxt
-        b = T.g_rhead[g]
-        while b >= 0:
-            nxt = T.b_rnext[b]
-            T.b_ring[b] = -1
-            T.b_rnext[b] = -1
-            b = nxt
+        _release(T.g_head[g], T.b_group, T.b_gnext)
+        _release(T.g_rhead[g], T.b_ring, T.b_rnext)
         T.g_head[g] = -1
         T.g_rhead[g] = -1
         _group_remove(T, iv, g)
