@@ -32,6 +32,10 @@ DEFAULT_EDGES = (0.6, 1.0, 1.6, 2.0, 3.0)  # axial strain [‰]
 MIN_SAMPLES = 8  # a cubic through fewer samples than this says nothing about the ringing
 
 
+class HistoryError(Exception):
+    """A store without a usable ``history`` group (one line for the user, exit code 2)."""
+
+
 def read_history(store: Path) -> tuple[F64, F64]:
     """Axial strain [1] and stress [Pa] of ``store``'s ``history`` group, up to the peak."""
     import zarr
@@ -42,11 +46,11 @@ def read_history(store: Path) -> tuple[F64, F64]:
         eps = np.asarray(h["strain"][:], dtype=np.float64)
         sig = np.asarray(h["stress"][:], dtype=np.float64)
     except (FileNotFoundError, KeyError, ValueError) as err:
-        raise SystemExit(
+        raise HistoryError(
             f"ringing: {store}: not a run store with a history group ({err})"
         ) from None
     if sig.size == 0:
-        raise SystemExit(f"ringing: {store}: the history is empty")
+        raise HistoryError(f"ringing: {store}: the history is empty")
     k = int(np.argmax(sig))
     return eps[: k + 1], sig[: k + 1]
 
@@ -120,7 +124,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for store in args.stores:
         try:
             eps, sig = read_history(store)
-        except SystemExit as err:
+        except HistoryError as err:
             print(err, file=sys.stderr)
             return 2
         res = ringing(eps, sig, edges)
