@@ -119,7 +119,10 @@ def check_box(psd: PSD, width: float, height: float, sand_area: float) -> None:
     if psd.size[-1] > MAX_SIZE_FRACTION_OF_BOX * side:
         raise InputFileError(
             f"{psd.source}: largest PSD size {psd.size[-1] * 1e3:.3g} mm exceeds "
-            f"{MAX_SIZE_FRACTION_OF_BOX:g} x the box side {side * 1e3:.3g} mm"
+            f"{MAX_SIZE_FRACTION_OF_BOX:g} x the box side {side * 1e3:.3g} mm: the box is too "
+            f"small for this PSD (a side of at least "
+            f"{psd.size[-1] / MAX_SIZE_FRACTION_OF_BOX * 1e3:.3g} mm is needed: raise "
+            "geometry.scale)"
         )
     expected = sand_area / psd.mean_disc_area()
     if expected > MAX_DISCS:

@@ -83,8 +83,10 @@ def test_missing_file_and_bad_header(tmp_path: Path) -> None:
 
 def test_incompatible_with_box() -> None:
     t = psd.load_psd()
-    with pytest.raises(InputFileError, match="exceeds"):
+    with pytest.raises(InputFileError, match="exceeds") as info:
         psd.check_box(t, 0.002, 0.004, 1e-6)
+    # the shipped PSD's largest size is 0.6 mm: a side of 0.6 / 0.2 = 3 mm is needed
+    assert "at least 3 mm" in str(info.value) and "\n" not in str(info.value)
     fine = psd.PSD(size=np.array([1e-7, 2e-7]), passing=np.array([0.0, 100.0]), source="fine")
     with pytest.raises(InputFileError, match="too fine"):
         psd.check_box(fine, 0.05, 0.1, 0.004)
