@@ -7,7 +7,8 @@ Workload: a specimen (the ``specimen`` group of a store written by ``mcsflow gen
 After ``--prerun`` steps the state is checkpointed; ``--steps`` steps are then timed from it
 with taps on and off, interleaved within each repeat (the machine's load drifts), and the
 medians compared (wall time, and the process's CPU time, which other jobs on the machine
-disturb less).  Prints one JSON line.
+disturb less).  The timed part ends with the drains a run makes (cracks, tap rows, body-tap
+rows: with taps off the cracks are still collected).  Prints one JSON line.
 
 Usage: ``python benchmarks/bench_ae_taps.py STORE [--study workflows/typical_conditions.toml]
 [--scale 0.1] [--steps 1500] [--repeats 3] [--threads 2]``.
@@ -99,12 +100,17 @@ def main() -> None:
             c0 = sum(run.crack_counts())
             t0, u0 = time.perf_counter(), time.process_time()
             run.run(args.steps)
+            # the rows a run hands to its store, taps on or off (the crack rows either way)
+            cracks = run.drain_cracks(final=True)
+            tap_rows = run.drain_taps(final=True)
+            body_rows = run.drain_body_taps()
             times[taps].append(time.perf_counter() - t0)
             cpu[taps].append(time.process_time() - u0)
             key = "taps" if taps else "no_taps"
             out[f"{key}_cracks"] = sum(run.crack_counts()) - c0
-            out[f"{key}_tap_rows"] = int(run.drain_taps(final=True)["crack"].size)
-            out[f"{key}_body_tap_rows"] = int(run.drain_body_taps()["step"].size)
+            out[f"{key}_crack_rows"] = int(cracks["step"].size)
+            out[f"{key}_tap_rows"] = int(tap_rows["crack"].size)
+            out[f"{key}_body_tap_rows"] = int(body_rows["step"].size)
     out.update(
         {
             "n_discs": s.n_discs,

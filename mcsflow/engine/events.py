@@ -17,10 +17,11 @@ import numpy.typing as npt
 from mcsflow.engine.bodies import THICKNESS_M
 from mcsflow.engine.buffers import ModelBuffers, grow_array
 from mcsflow.engine.kernels import layout as L
+from mcsflow.engine.kernels.body_taps import rows_in_order
 from mcsflow.engine.kernels.tap_geometry import body_ids
 from mcsflow.engine.kernels.taps import bond_strain_energy
 from mcsflow.errors import RunError
-from mcsflow.materials import Material, poisson_from_kratio, shear_wave_speed
+from mcsflow.materials import Material, poisson_from_kratio
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
@@ -208,10 +209,7 @@ class EventOutput(ModelBuffers):
         step, body = t["u_step"][:nu], t["u_body"][:nu]
         # the kernel keeps its slots in body order, so the rows come in (step, body) order;
         # rows of an older saved state may not
-        ordered = bool(
-            np.all((step[1:] > step[:-1]) | ((step[1:] == step[:-1]) & (body[1:] > body[:-1])))
-        )
-        order = slice(0, nu) if ordered else np.lexsort((body, step))
+        order = slice(0, nu) if rows_in_order(step, body) else np.lexsort((body, step))
         self._pending_body.append(
             {
                 c: t[f][order].astype(_BODY_TAP_DTYPES.get(c, np.float64))
@@ -328,7 +326,8 @@ class EventOutput(ModelBuffers):
             sel = s.material[d] == mat
             if np.any(sel):
                 nu = poisson_from_kratio(row.kratio)
-                out[sel] = [shear_wave_speed(row.emod, nu, float(r)) for r in s.density[d[sel]]]
+                # shear_wave_speed, the same operations on every density at once
+                out[sel] = np.sqrt(row.emod / (2.0 * (1.0 + nu) * s.density[d[sel]]))
         return out
 
     def _equiv_radius(self, d: I64) -> F64:

@@ -6,10 +6,15 @@ the sums from the step they touch; nothing has to look for them.  How long a slo
 the tap rule's (``tap_groups``; or W_max after the body's latest crack).
 """
 
-from numba import njit
+from numba import njit, prange
 
 from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.kernels.tap_geometry import pair_point, wall_point
+
+#: fixed split of the slots for the parallel sums (independent of the thread count)
+NPART = 8
+#: fewest slots summed in parallel (below: one thread, a parallel region costs more)
+PAR_MIN = 64
 
 
 @njit(cache=True)
@@ -55,12 +60,14 @@ def _add_moment(sx, sy, txx, txy, tyx, tyy, fx, fy, rx, ry):
     return sx + fx, sy + fy, txx + fx * rx, txy + fx * ry, tyx + fy * rx, tyy + fy * ry
 
 
-@njit(cache=True)
-def _body_rows(D, C, W, P, WC, B, T, nslot, base, step):
-    """One body-tap row per slot (see :func:`write_body_taps`), each body summed in a fixed
-    order (its member discs; per disc: pairs where it is first, pairs where it is second,
-    bonds, walls).  Serial: on a loaded machine one more parallel region per step cost far more
-    wall time (waiting for a descheduled worker) than the sums themselves."""
+@njit(cache=True, inline="always")
+def _rows(lo, hi, base, step, D, C, W, P, WC, B, s_body, u_step, u_body, u_fx, u_fy, u_mxx,
+          u_mxy, u_myx, u_myy, u_x, u_y, u_nc):  # fmt: skip
+    """Body-tap rows base + k of slots k = lo..hi-1 (see :func:`write_body_taps`), each body
+    summed in a fixed order (its member discs; per disc: pairs where it is first, pairs where
+    it is second, bonds, walls): a row does not depend on which thread writes it.  The bundle
+    reads are hoisted here; the rows are written through the arrays passed (inside a prange
+    body a write through a bundle field is lost, see ``forces``)."""
     n = D.x.shape[0]
     d_x = D.x
     d_y = D.y
@@ -92,19 +99,7 @@ def _body_rows(D, C, W, P, WC, B, T, nslot, base, step):
     b_fy = B.fy
     b_adj_ptr = B.adj_ptr
     b_adj = B.adj
-    s_body = T.s_body
-    u_step = T.u_step
-    u_body = T.u_body
-    u_fx = T.u_fx
-    u_fy = T.u_fy
-    u_mxx = T.u_mxx
-    u_mxy = T.u_mxy
-    u_myx = T.u_myx
-    u_myy = T.u_myy
-    u_x = T.u_x
-    u_y = T.u_y
-    u_nc = T.u_nc
-    for k in range(nslot):
+    for k in range(lo, hi):
         bid = s_body[k]
         if bid < n:
             cl = -1
@@ -197,6 +192,35 @@ def _body_rows(D, C, W, P, WC, B, T, nslot, base, step):
 
 
 @njit(cache=True)
+def _body_rows(D, C, W, P, WC, B, T, nslot, base, step):
+    """Every slot's row, serially."""
+    _rows(0, nslot, base, step, D, C, W, P, WC, B, T.s_body, T.u_step, T.u_body, T.u_fx,
+          T.u_fy, T.u_mxx, T.u_mxy, T.u_myx, T.u_myy, T.u_x, T.u_y, T.u_nc)  # fmt: skip
+
+
+@njit(cache=True, parallel=True)
+def _body_rows_par(D, C, W, P, WC, B, T, nslot, base, step):
+    """Every slot's row, the slots split into ``NPART`` fixed ranges run in parallel (the rows
+    are those of :func:`_body_rows`, bit for bit)."""
+    s_body = T.s_body
+    u_step = T.u_step
+    u_body = T.u_body
+    u_fx = T.u_fx
+    u_fy = T.u_fy
+    u_mxx = T.u_mxx
+    u_mxy = T.u_mxy
+    u_myx = T.u_myx
+    u_myy = T.u_myy
+    u_x = T.u_x
+    u_y = T.u_y
+    u_nc = T.u_nc
+    for c in prange(NPART):
+        _rows(c * nslot // NPART, (c + 1) * nslot // NPART, base, step, D, C, W, P, WC, B,
+              s_body, u_step, u_body, u_fx, u_fy, u_mxx, u_mxy, u_myx, u_myy, u_x, u_y,
+              u_nc)  # fmt: skip
+
+
+@njit(cache=True)
 def write_body_taps(D, C, W, P, WC, B, T, iv, step):
     """One ``ae_body_taps`` row per tapped body at this step; close the slots that reached
     their end (W_max steps after the body's latest crack).
@@ -210,7 +234,10 @@ def write_body_taps(D, C, W, P, WC, B, T, iv, step):
     if nslot == 0:
         return
     base = iv[L.IV_NBTAP]
-    _body_rows(D, C, W, P, WC, B, T, nslot, base, step)
+    if nslot >= PAR_MIN:
+        _body_rows_par(D, C, W, P, WC, B, T, nslot, base, step)
+    else:
+        _body_rows(D, C, W, P, WC, B, T, nslot, base, step)
     iv[L.IV_NBTAP] = base + nslot
     k = 0
     for e in range(nslot):
@@ -223,3 +250,12 @@ def write_body_taps(D, C, W, P, WC, B, T, iv, step):
         else:
             T.b_slot[bid] = -1
     iv[L.IV_NSLOT] = k
+
+
+@njit(cache=True)
+def rows_in_order(step, body):
+    """Rows strictly in (step, body) order (one pass, no temporaries)."""
+    for r in range(1, step.shape[0]):
+        if step[r] < step[r - 1] or (step[r] == step[r - 1] and body[r] <= body[r - 1]):
+            return False
+    return True
