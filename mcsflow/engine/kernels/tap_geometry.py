@@ -37,12 +37,15 @@ def wall_point(s, w, d_x, d_y, d_r, w_x0, w_y0, w_x1, w_y1):
 
 
 @njit(cache=True, inline="always")
-def ref_force(s, o, P, WC, B):
-    """Total force (fx, fy) [N] on disc s from its contact with o, found by search.
+def links_and_ref(s, o, P, WC, B):
+    """The links of s and o (as :func:`find_links`) and the total force (fx, fy) [N] on disc s
+    from that contact, in one search.
 
     ``o >= 0`` is a disc (the listed pair plus every intact bond between them), ``o < 0`` the
-    wall ``-1 - o``. A contact that is open gives zero force.
+    wall ``-1 - o``. A contact that is open gives zero force.  Returns (kp, b, fx, fy).
     """
+    kp = -1
+    b = -1
     fx = 0.0
     fy = 0.0
     if o >= 0:
@@ -50,24 +53,27 @@ def ref_force(s, o, P, WC, B):
         hi = max(s, o)
         for k in range(P.ptr[lo], P.ptr[lo + 1]):
             if P.pj[k] == hi:
+                kp = k
                 fx += P.fx[k]
                 fy += P.fy[k]
                 break
         for a in range(B.adj_ptr[s], B.adj_ptr[s + 1]):
-            b = B.adj[a]
-            if b < 0:
-                b = -1 - b
-            if B.state[b] == 3 and (B.i[b] == o or B.j[b] == o):
-                fx += B.fx[b]
-                fy += B.fy[b]
+            bb = B.adj[a]
+            if bb < 0:
+                bb = -1 - bb
+            if B.i[bb] == o or B.j[bb] == o:
+                b = bb
+                if B.state[bb] == 3:
+                    fx += B.fx[bb]
+                    fy += B.fy[bb]
         if s == lo:
-            return -fx, -fy
-        return fx, fy
+            return kp, b, -fx, -fy
+        return kp, b, fx, fy
     w = -1 - o
     for k in range(WC.ptr[s], WC.ptr[s + 1]):
         if WC.w[k] == w:
-            return WC.fx[k], WC.fy[k]
-    return fx, fy
+            return k, b, WC.fx[k], WC.fy[k]
+    return kp, b, fx, fy
 
 
 @njit(cache=True, inline="always")
@@ -95,6 +101,14 @@ def find_links(s, o, P, WC, B):
                 kp = k
                 break
     return kp, b
+
+
+@njit(cache=True, inline="always")
+def contacts_bound(s, P, WC, B):
+    """At least the number of present contacts of disc s (:func:`contacts_of`): its listed
+    pairs, bonds and disc-wall pairs."""
+    return (P.ptr[s + 1] - P.ptr[s] + P.in_ptr[s + 1] - P.in_ptr[s] + B.adj_ptr[s + 1]
+            - B.adj_ptr[s] + WC.ptr[s + 1] - WC.ptr[s])  # fmt: skip
 
 
 @njit(cache=True, inline="always")

@@ -25,10 +25,10 @@ from mcsflow.engine.kernels.body_taps import open_body_tap
 from mcsflow.engine.kernels.tap_geometry import (
     body_of,
     contact_on_linked,
+    contacts_bound,
     contacts_of,
-    find_links,
+    links_and_ref,
     pair_point,
-    ref_force,
 )
 from mcsflow.engine.kernels.tap_groups import groups_expire, groups_settle, join_group
 
@@ -68,14 +68,15 @@ def _sort_tail(T, lo, hi):
 
 
 @njit(cache=True)
-def _body_count(d, D, C, W, P, WC, B, T):
-    """Number of present contacts of every member disc of disc d's body."""
+def _body_bound(d, D, C, P, WC, B):
+    """At least the number of present contacts of every member disc of disc d's body (its
+    listed pairs, bonds and wall pairs: room for its break entries, without the search)."""
     c = D.clump[d]
     if c < 0:
-        return contacts_of(d, D, W, P, WC, B, T.a_other, 0, False)
+        return contacts_bound(d, P, WC, B)
     cnt = 0
     for a in range(C.ptr[c], C.ptr[c + 1]):
-        cnt += contacts_of(C.mem[a], D, W, P, WC, B, T.a_other, 0, False)
+        cnt += contacts_bound(C.mem[a], P, WC, B)
     return cnt
 
 
@@ -90,8 +91,7 @@ def _open_body(d, gid, step, D, C, W, P, WC, B, T, iv):
         e0 = iv[5]
         cnt = contacts_of(s, D, W, P, WC, B, T.a_other, e0, True)
         for e in range(e0, e0 + cnt):
-            fx, fy = ref_force(s, T.a_other[e], P, WC, B)
-            kp, bl = find_links(s, T.a_other[e], P, WC, B)
+            kp, bl, fx, fy = links_and_ref(s, T.a_other[e], P, WC, B)
             T.a_pair[e] = kp
             T.a_bond[e] = bl
             T.a_crack[e] = gid
@@ -110,7 +110,8 @@ def process_cracks(D, C, W, P, WC, B, T, iv, fp, nb, nchunk, chunk_breaks, step,
     Break entries: every contact of every member disc of both source bodies (a crystal: all
     its seeds), sorted by (crack, source, other).  Body taps: a slot per source body, open
     until W_max steps after this step (:func:`open_body_tap`).  Returns 0, or the capacity
-    needed (> 0) when the crack, entry or body-tap row buffers are too small (``iv[IV_NEED]``
+    needed (> 0; for the entries a bound: every listed pair, bond and wall pair of the source
+    bodies) when the crack, entry or body-tap row buffers are too small (``iv[IV_NEED]``
     for cracks/entries, ``iv[IV_NEED_U]`` for body-tap rows; nothing modified then: the step's
     force part can be redone exactly).
     """
@@ -126,9 +127,9 @@ def process_cracks(D, C, W, P, WC, B, T, iv, fp, nb, nchunk, chunk_breaks, step,
             if B.brk[b] != 0:
                 ncr += 1
                 if taps_on:
-                    need += _body_count(B.i[b], D, C, W, P, WC, B, T)
+                    need += _body_bound(B.i[b], D, C, P, WC, B)
                     if body_of(B.j[b], D.clump, n) != body_of(B.i[b], D.clump, n):
-                        need += _body_count(B.j[b], D, C, W, P, WC, B, T)
+                        need += _body_bound(B.j[b], D, C, P, WC, B)
     cap_c = T.c_step.shape[0]
     cap_a = T.a_crack.shape[0]
     # body-tap rows of this step: every open slot plus (at most) two new ones per crack
