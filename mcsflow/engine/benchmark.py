@@ -111,7 +111,11 @@ def build_workload(
     rank = np.empty_like(order)
     rank[order] = np.arange(order.shape[0])
     x, y, r = x[order], y[order], r[order]
-    bi, bj = rank[bi], rank[bj]
+    # bonds in the order of their discs along the curve (the pair search's order, i then j),
+    # so the bond pass and the per-disc gather stream through neighbouring rows
+    lo, hi = np.minimum(rank[bi], rank[bj]), np.maximum(rank[bi], rank[bj])
+    by_disc = np.lexsort((hi, lo))
+    bi, bj = lo[by_disc], hi[by_disc]
     # the peers' packings were relaxed with a 1500x softer spring and overlap by up to ~3 %:
     # shrink all radii uniformly so that no pair overlaps (the bonds keep the original set)
     d = np.hypot(x[bj] - x[bi], y[bj] - y[bi])

@@ -120,11 +120,9 @@ class Bodies(ModelBuffers):
         s.bond_beta = np.concatenate([s.bond_beta, be])
         s.bond_lam = np.concatenate([s.bond_lam, lam_a])
         s.bond_state = np.concatenate([s.bond_state, np.full(k, BOND_INTACT, dtype=np.int64)])
-        p = int(self._iv[L.IV_PARITY])
         for name in ("fn", "fs", "m"):
             setattr(s, f"bond_{name}", np.concatenate([getattr(s, f"bond_{name}"), np.zeros(k)]))
-            self._bond_hist[name] = grow_array(self._bond_hist[name], s.n_bonds)
-            self._bond_hist[name][p, start:] = 0.0
+        self._set_bond_history(np.concatenate([self._bond_h, np.zeros((k, 3))]))
         for name in ("fx", "fy", "ti", "tj", "brk"):
             self._bond_out[name] = grow_array(self._bond_out[name], s.n_bonds)
         self._bond_adj()

@@ -59,6 +59,7 @@ class ModelBuffers:
     _pairs: dict[str, np.ndarray]
     _wc: dict[str, np.ndarray]
     _wall_ref: dict[str, np.ndarray]
+    _bond_h: F64
     _bond_hist: dict[str, np.ndarray]
     _bond_out: dict[str, np.ndarray]
     _taps: dict[str, np.ndarray]
@@ -101,12 +102,26 @@ class ModelBuffers:
             "yref": np.full(s.n_walls, np.inf),
             **{k: np.zeros(s.n_walls) for k in WALL_SERVO_FIELDS},
         }
-        self._bond_hist = {k: np.zeros((2, s.n_bonds)) for k in ("fn", "fs", "m")}
-        for k in ("fn", "fs", "m"):
-            self._bond_hist[k][0] = getattr(s, f"bond_{k}")
+        self._set_bond_history(np.stack([s.bond_fn, s.bond_fs, s.bond_m], axis=1))
         self._bond_out = {k: np.zeros(s.n_bonds) for k in ("fx", "fy", "ti", "tj")}
         self._bond_out["brk"] = np.zeros(s.n_bonds, dtype=np.int64)
         self._bond_adj()
+
+    def _set_bond_history(self, h: F64) -> None:
+        """Bond history record ``h`` (nb, 3): F̄_n, F̄_s [N], M̄ [N m] of every bond now.
+
+        The force pass updates it in place (one read and one write per value; a step stopped
+        after its force pass resumes after it, see ``kernels.step``). ``_bond_hist`` holds the
+        (2, nb) views ``fn, fs, m`` of it that the crack and tap kernels and the checkpoint read
+        as the double-buffered rows ``[parity, b]``: both rows are the same memory (stride 0).
+        """
+        self._bond_h = np.ascontiguousarray(h, dtype=np.float64).reshape(-1, 3)
+        nb = self._bond_h.shape[0]
+        st = self._bond_h.strides
+        self._bond_hist = {
+            k: np.lib.stride_tricks.as_strided(self._bond_h[:, c], (2, nb), (0, st[0]))
+            for c, k in enumerate(("fn", "fs", "m"))
+        }
 
     def _bond_adj(self) -> None:
         s = self.state
@@ -151,19 +166,39 @@ class ModelBuffers:
         o = self._bond_out
         B = L.Bonds(
             *self._bond_ij, s.bond_class, s.bond_rbar, s.bond_kn, s.bond_ks, s.bond_ten,
-            s.bond_coh, self._tanphi, s.bond_beta, h["fn"], h["fs"], h["m"], s.bond_state,
+            s.bond_coh, *self._failure_sets(), self._bond_h, h["fn"], h["fs"], h["m"], s.bond_state,
             o["fx"], o["fy"], o["ti"], o["tj"], o["brk"], self._badj_ptr, self._badj,
         )  # fmt: skip
         T = L.Taps(*(self._taps[k] for k in L.Taps._fields))
         return D, C, W, P, WC, B, T
 
-    @property
-    def _tanphi(self) -> F64:
-        tp = getattr(self, "_tanphi_cache", None)
-        if tp is None or tp.shape[0] != self.state.n_bonds:
-            tp = np.tan(np.radians(self.state.bond_phi))
-            self._tanphi_cache = tp
-        return tp
+    def _failure_sets(self) -> tuple[np.ndarray, F64, F64]:
+        """(code (nb,), tan φ̄ (k,), β̄ (k,)): the distinct (tan φ̄, β̄) pairs of the bonds as a
+        table and each bond's row in it (uint8 up to 256 rows, else int32).
+
+        One byte per bond-step instead of two float64 values; the table holds exactly the
+        values ``tan(radians(bond_phi))`` and ``bond_beta`` of its bonds. Rebuilt when
+        ``bond_phi`` or ``bond_beta`` changed since the last call (compared by value, so an
+        in-place edit of the state's arrays is seen).
+        """
+        s = self.state
+        c = getattr(self, "_fset_cache", None)
+        if (
+            c is not None
+            and c[0].shape == s.bond_phi.shape
+            and np.array_equal(c[0], s.bond_phi)
+            and np.array_equal(c[1], s.bond_beta)
+        ):
+            return c[2], c[3], c[4]
+        tp = np.tan(np.radians(s.bond_phi))
+        if s.n_bonds:
+            rows, code = np.unique(np.stack([tp, s.bond_beta], axis=1), axis=0, return_inverse=True)
+        else:
+            rows, code = np.zeros((1, 2)), np.zeros(0, dtype=np.int64)
+        code_t = np.uint8 if rows.shape[0] <= 256 else np.int32
+        out = (code.ravel().astype(code_t), rows[:, 0].copy(), rows[:, 1].copy())
+        self._fset_cache = (s.bond_phi.copy(), s.bond_beta.copy(), *out)
+        return out
 
     def _bundles_forces(self) -> tuple[Any, ...]:
         D, _C, W, P, WC, B, _T = self._bundles()
@@ -204,11 +239,10 @@ class ModelBuffers:
             )
 
     def _sync_bonds(self) -> None:
-        p = int(self._iv[L.IV_PARITY])
         s = self.state
-        s.bond_fn[:] = self._bond_hist["fn"][p]
-        s.bond_fs[:] = self._bond_hist["fs"][p]
-        s.bond_m[:] = self._bond_hist["m"][p]
+        s.bond_fn[:] = self._bond_h[:, 0]
+        s.bond_fs[:] = self._bond_h[:, 1]
+        s.bond_m[:] = self._bond_h[:, 2]
 
     def _threads(self) -> ThreadScope:
         return ThreadScope(self.threads)

@@ -76,6 +76,9 @@ class Restart(EventOutput):
         self._iv[: iv.shape[0]] = iv
         self._fp[: fp.shape[0]] = fp
         self._tap_rows_out = int(d["engine.out"][0])
+        # the bond history: row `parity` of the saved (2, nb) arrays holds the current values
+        p = int(self._iv[L.IV_PARITY])
+        self._set_bond_history(np.stack([self._bond_hist[k][p] for k in ("fn", "fs", "m")], 1))
         self._bond_adj()
 
     @classmethod

@@ -92,11 +92,11 @@ def test_no_shear_increment_under_rigid_rotation_kernels(angle: float) -> None:
     nx, ny = math.cos(angle), math.sin(angle)
     assert fx * -ny + fy * nx == pytest.approx(fs_old, rel=1e-12)  # shear along the new t
     one = np.zeros(1, dtype=np.int64)
-    b_fs = np.array([[0.2], [0.2]])
-    out = pbond_pair(0, 0, dt, one, one + 1, np.array([0.5 * rj]), np.array([1e12]),
-                     np.array([1e12 / 1.2]), np.array([1e30]), np.array([1e30]), np.zeros(1),
-                     np.ones(1), np.zeros((2, 1)), b_fs, np.zeros((2, 1)), x, y, vx, vy, omega,
-                     r)  # fmt: skip
+    b_h = np.array([[0.0, 0.2, 0.0]])  # F̄_n, F̄_s, M̄
+    out = pbond_pair(0, dt, one, one + 1, np.array([0.5 * rj]), np.array([1e12]),
+                     np.array([1e12 / 1.2]), np.array([1e30]), np.array([1e30]),
+                     np.zeros(1, dtype=np.uint8), np.zeros(1), np.ones(1), b_h, x, y, vx, vy,
+                     omega, r)  # fmt: skip
     fn_b, fs_b, m_b = out[0], out[1], out[2]
     bond_incr = 1e12 / 1.2 * rj * om * d * dt
     assert abs(fs_b - 0.2) < 1e-9 * bond_incr

@@ -55,12 +55,15 @@ def pbond_mode(
 
 
 @njit(cache=True, inline="always")
-def pbond_pair(b, p, dt, b_i, b_j, b_rbar, b_kn, b_ks, b_ten, b_coh, b_tanphi, b_beta, b_fn, b_fs,
-               b_m, d_x, d_y, d_vx, d_vy, d_om, d_r):  # fmt: skip
+def pbond_pair(b, dt, b_i, b_j, b_rbar, b_kn, b_ks, b_ten, b_coh, b_fset, f_tanphi, f_beta, b_h,
+               d_x, d_y, d_vx, d_vy, d_om, d_r):  # fmt: skip
     """Parallel-bond step of bond b (bond arrays ``b_*``, disc arrays ``d_*``).
 
-    Reads the history row ``p`` (F̄_n, F̄_s, M̄) and the relative motion of its discs i < j over
-    Δt (n from i to j, t = (−n_y, n_x), lever arms a = R + g/2 with gap g). Returns
+    tan φ̄ and β̄ come from the table row ``b_fset[b]`` (``f_tanphi``, ``f_beta``: one row per
+    distinct pair of values, a handful per model).
+
+    Reads the history ``b_h[b]`` (F̄_n, F̄_s, M̄; shape (nb, 3)) and the relative motion of its
+    discs i < j over Δt (n from i to j, t = (−n_y, n_x), lever arms a = R + g/2 with gap g). Returns
     (F̄_n, F̄_s, M̄, fx, fy, t_i, t_j, mode): the new force and moment [N, N, N m], the force on j
     [N] (−F̄_n n + F̄_s t; the force on i is its negative), the torques on i and j incl. the
     bond moment [N m], and the failure mode of :func:`pbond_mode` (0 intact).
@@ -82,7 +85,8 @@ def pbond_pair(b, p, dt, b_i, b_j, b_rbar, b_kn, b_ks, b_ten, b_coh, b_tanphi, b
     vn = dvx * nx + dvy * ny
     vt = -dvx * ny + dvy * nx - d_om[j] * aj - d_om[i] * ai
     rbar = b_rbar[b]
-    fn, fs, m = pbond_update(b_fn[p, b], b_fs[p, b], b_m[p, b], b_kn[b], b_ks[b], rbar, vn * dt,
+    fn, fs, m = pbond_update(b_h[b, 0], b_h[b, 1], b_h[b, 2], b_kn[b], b_ks[b], rbar, vn * dt,
                              vt * dt, (d_om[j] - d_om[i]) * dt)  # fmt: skip
-    mode = pbond_mode(fn, fs, m, rbar, b_ten[b], b_coh[b], b_tanphi[b], b_beta[b])
+    k = b_fset[b]
+    mode = pbond_mode(fn, fs, m, rbar, b_ten[b], b_coh[b], f_tanphi[k], f_beta[k])
     return fn, fs, m, -fn * nx - fs * ny, -fn * ny + fs * nx, -ai * fs - m, -aj * fs + m, mode

@@ -3,7 +3,8 @@
 Sign conventions (pfc-lpbm-and-ae.md §1): n = unit vector from disc i to disc j (i < j), t = (−n_y,
 n_x); the contact point is c = x_i + (R_i + g/2) n with gap g = d − R_i − R_j. Stored per pair:
 the force on j (fx, fy) and the torques on i and j (ti, tj); the force on i is −(fx, fy).
-History rows are double-buffered: read row ``p``, write row ``1 − p`` (a step can be redone).
+Contact history rows are double-buffered: read row ``p``, write row ``1 − p``; the bond history is
+updated in place (a step stopped after its force pass resumes after it, ``kernels.step``).
 The laws are in ``contact_linear`` (pairs), ``contact_wall`` (disc-wall) and ``contact_pbond``
 (parallel bonds); the loops here only iterate over the rows and store the results.
 
@@ -25,8 +26,10 @@ def force_pass(D, W, P, WC, B, K, npairs, nwc, nb, dt, p, nchunk, chunk_breaks):
 
     Displacement increments are velocities × ``dt`` (0: forces at the current positions with
     no increment). Breaks are flagged in ``B.brk`` (mode, else 0) and ``chunk_breaks[c]``
-    counts those of chunk c; the force of a breaking bond is kept in row 1 − p (it is the
-    reference "just before the break") until the crack pass removes it.
+    counts those of chunk c; the force of a breaking bond is kept (it is the reference "just
+    before the break") until the crack pass removes it. Pair and wall-contact shear histories
+    are double-buffered (read row p, write row 1 − p); the bond history ``B.h`` (F̄_n, F̄_s, M̄
+    per bond) is updated in place (``B.fn, B.fs, B.m`` are its (2, nb) views, both rows alike).
     """
     d_x = D.x
     d_y = D.y
@@ -66,11 +69,10 @@ def force_pass(D, W, P, WC, B, K, npairs, nwc, nb, dt, p, nchunk, chunk_breaks):
     b_ks = B.ks
     b_ten = B.ten
     b_coh = B.coh
-    b_tanphi = B.tanphi
-    b_beta = B.beta
-    b_fn = B.fn
-    b_fs = B.fs
-    b_m = B.m
+    b_fset = B.fset
+    f_tanphi = B.fset_tanphi
+    f_beta = B.fset_beta
+    b_h = B.h
     b_state = B.state
     b_fx = B.fx
     b_fy = B.fy
@@ -117,13 +119,13 @@ def force_pass(D, W, P, WC, B, K, npairs, nwc, nb, dt, p, nchunk, chunk_breaks):
         for b in range(c * nb // nchunk, (c + 1) * nb // nchunk):
             if b_state[b] != 3:
                 continue
-            fn, fs, m, fx, fy, ti, tj, mode = pbond_pair(b, p, dt, b_i, b_j, b_rbar, b_kn, b_ks,
-                                                         b_ten, b_coh, b_tanphi, b_beta, b_fn,
-                                                         b_fs, b_m, d_x, d_y, d_vx, d_vy, d_om,
+            fn, fs, m, fx, fy, ti, tj, mode = pbond_pair(b, dt, b_i, b_j, b_rbar, b_kn, b_ks,
+                                                         b_ten, b_coh, b_fset, f_tanphi, f_beta,
+                                                         b_h, d_x, d_y, d_vx, d_vy, d_om,
                                                          d_r)  # fmt: skip
-            b_fn[q, b] = fn
-            b_fs[q, b] = fs
-            b_m[q, b] = m
+            b_h[b, 0] = fn
+            b_h[b, 1] = fs
+            b_h[b, 2] = m
             b_fx[b] = fx
             b_fy[b] = fy
             b_ti[b] = ti

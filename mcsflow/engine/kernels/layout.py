@@ -18,7 +18,7 @@ IV_STATUS = 7  # status of the last block
 IV_BAD_DISC = 8  # disc that went NaN/runaway
 IV_BAD_STEP = 9  # step at which it happened
 IV_REBUILDS = 10  # neighbour rebuilds so far
-IV_PHASE = 11  # 1: motion of step IV_STEP+1 done, forces pending
+IV_PHASE = 11  # step IV_STEP+1: 0 not begun, 1 motion done, 2 force pass done (cracks pending)
 IV_PARITY = 12  # row of the double-buffered history holding the current values
 IV_NEED = 13  # capacity asked for by a NEED_* status
 IV_TAPS_ON = 14  # 1: record AE taps
@@ -69,7 +69,8 @@ Pairs = namedtuple("Pairs", "ptr pi pj fs fx fy ti tj in_ptr in_idx live")
 WallC = namedtuple("WallC", "ptr d w fs fx fy tq")
 Bonds = namedtuple(
     "Bonds",
-    "i j cls rbar kn ks ten coh tanphi beta fn fs m state fx fy ti tj brk adj_ptr adj",
+    "i j cls rbar kn ks ten coh fset fset_tanphi fset_beta h fn fs m state fx fy ti tj brk "
+    "adj_ptr adj",
 )
 Taps = namedtuple(
     "Taps",

@@ -10,6 +10,8 @@ AE break entries and body taps (serial, rare), 6. AE tap rows (break step) and b
 wall servo (genesis only), 7. commit (flip the history row, step += 1).
 A block can stop early with a status (see ``layout``); the Python layer answers and calls again,
 and the result is identical to an uninterrupted run (every piece of state lives in the arrays).
+``iv[IV_PHASE]`` says where a stopped step resumes: 0 at its start, 1 after the motion (before
+any rebuild and the force pass), 2 after the force pass (a NEED_TAPS stop of the crack pass).
 """
 
 import math
@@ -43,6 +45,17 @@ def compute_forces(D, W, P, WC, B, K, iv, fp, dt_incr):
     for b in range(nb):
         B.brk[b] = 0
     gather(D, P, WC, B, n, L.NCHUNK)
+
+
+@njit(cache=True)
+def break_counts(B, nb, nchunk, chunk_breaks):
+    """``chunk_breaks[c]``: bonds of chunk c flagged in ``B.brk`` (as the force pass counts)."""
+    for c in range(nchunk):
+        k = 0
+        for b in range(c * nb // nchunk, (c + 1) * nb // nchunk):
+            if B.brk[b] != 0:
+                k += 1
+        chunk_breaks[c] = k
 
 
 @njit(cache=True)
@@ -141,19 +154,24 @@ def run_block(D, C, W, P, WC, B, T, K, iv, fp, nsteps):
                 rebuild_due = math.sqrt(dmax) + grown > half_skin or walls_moved(W, h2)
             else:
                 rebuild_due = dmax > h2 or walls_moved(W, h2)
-        elif not rebuild_due:
+        elif iv[L.IV_PHASE] == 1 and not rebuild_due:
             # resumed mid-step (phase 1): check the displacements again
             rebuild_due = needs_rebuild(D, W, n, half_skin, fp[L.FP_GROWN])
-        if rebuild_due:
-            status = do_rebuild(D, W, P, WC, iv, fp)
-            if status != L.ST_OK:
-                break
-            relink_taps(P, WC, B, T, iv)
-            rebuild_due = False
         p = iv[L.IV_PARITY]
-        force_pass(
-            D, W, P, WC, B, K, iv[L.IV_NPAIRS], iv[L.IV_NWC], nb, dt, p, L.NCHUNK, chunk_breaks
-        )
+        if iv[L.IV_PHASE] == 1:
+            if rebuild_due:
+                status = do_rebuild(D, W, P, WC, iv, fp)
+                if status != L.ST_OK:
+                    break
+                relink_taps(P, WC, B, T, iv)
+                rebuild_due = False
+            npairs, nwc = iv[L.IV_NPAIRS], iv[L.IV_NWC]
+            force_pass(D, W, P, WC, B, K, npairs, nwc, nb, dt, p, L.NCHUNK, chunk_breaks)
+            iv[L.IV_PHASE] = 2
+        else:
+            # resumed after a NEED_TAPS stop (phase 2): this step's force pass is done (the
+            # bond history is updated in place, so it is not redone); its breaks are in B.brk
+            break_counts(B, nb, L.NCHUNK, chunk_breaks)
         nbrk = 0
         for c in range(L.NCHUNK):
             nbrk += chunk_breaks[c]
