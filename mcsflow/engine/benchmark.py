@@ -7,6 +7,8 @@ pairs closer than 1.05 (R_i + R_j), as the LAMMPS driver does (the radii are the
 uniformly, by < 3 %, so that no pair starts overlapping: those packings were relaxed with a
 much softer spring than Table 2's); without it a packing is made here
 (a triangular lattice of pitch 2 r0 whose drawn radii are clipped so that no two discs overlap).
+The discs are put in Morton order (``spatial_order``) and the bonds sorted by their discs (i,
+then j), as the specimen builder leaves them.
 """
 
 from __future__ import annotations
