@@ -129,3 +129,23 @@ def test_bending_stiffness_and_break(table: MaterialTable) -> None:
     step_incr = knbar * INERT * 2.0 * w * sim.dt * RBAR / INERT * 1.5
     assert ten <= sigma <= ten + step_incr
     assert np.all(np.isfinite(st.omega))
+
+
+def test_failure_table_holds_each_bonds_tanphi_and_beta(table: MaterialTable) -> None:
+    """The kernels read tan φ̄ and β̄ from a table of the distinct pairs by a code per bond:
+    every bond gets exactly its own values, and an in-place edit of the state is seen."""
+    st = DemState.from_arrays([0.0, 2.0 * R, 4.0 * R, 6.0 * R], [0.0] * 4, [R] * 4)
+    sim = Simulation(st, table, damping=0.0)
+    phi = np.array([30.0, 15.0, 30.0])
+    beta = np.array([1.0, 0.5, 1.0])
+    sim.install_bonds([0, 1, 2], [1, 2, 3], [LAM] * 3, [1e30] * 3, [1e30] * 3, phi=phi, beta=beta)
+    code, tanphi, b = sim._failure_sets()
+    assert code.dtype == np.uint8 and tanphi.size == 2
+    assert np.array_equal(tanphi[code], np.tan(np.radians(phi)))
+    assert np.array_equal(b[code], beta)
+    st.bond_beta[1] = 0.25
+    st.bond_phi[2] = 20.0
+    code, tanphi, b = sim._failure_sets()
+    assert tanphi.size == 3
+    assert np.array_equal(b[code], [1.0, 0.25, 1.0])
+    assert np.array_equal(tanphi[code], np.tan(np.radians([30.0, 15.0, 20.0])))
