@@ -14,7 +14,7 @@ import numpy as np
 from mcsflow.engine.buffers import PAIR_INDEX_FIELDS, WALL_SERVO_FIELDS
 from mcsflow.engine.events import EventOutput
 from mcsflow.engine.kernels import layout as L
-from mcsflow.engine.state import DemState
+from mcsflow.engine.state import BOND_INTACT, DemState
 from mcsflow.errors import RunError
 from mcsflow.materials import MaterialTable
 
@@ -77,8 +77,12 @@ class Restart(EventOutput):
         self._fp[: fp.shape[0]] = fp
         self._tap_rows_out = int(d["engine.out"][0])
         # the bond history: row `parity` of the saved (2, nb) arrays holds the current values
+        # (a broken bond's are 0; checkpoints of the two-row history may hold the values of
+        # the step before its break, never read)
         p = int(self._iv[L.IV_PARITY])
-        self._set_bond_history(np.stack([self._bond_hist[k][p] for k in ("fn", "fs", "m")], 1))
+        h = np.stack([self._bond_hist[k][p] for k in ("fn", "fs", "m")], 1)
+        h[self.state.bond_state != BOND_INTACT] = 0.0
+        self._set_bond_history(h)
         self._bond_adj()
 
     @classmethod
