@@ -288,19 +288,18 @@ def test_body_rows_do_not_depend_on_the_thread_count(table: MaterialTable) -> No
         assert np.array_equal(a[k], b[k]), k
 
 
-def test_parallel_body_sums_are_the_serial_ones(table: MaterialTable) -> None:
-    """Every body tapped at once (above the parallel threshold): the slots summed in parallel
-    ranges give the serial rows bit for bit, and a free disc's row is minus the contact force
-    on the disc (the force it exerts, Newton's third law: the engine's own per-disc gather)."""
+def test_body_row_of_a_free_disc_is_minus_the_force_on_it(table: MaterialTable) -> None:
+    """Every body tapped at once: a free disc's row force is minus the contact force on the
+    disc (the force it exerts, Newton's third law), which the engine's per-disc gather sums in
+    the same order: equal bit for bit."""
     from mcsflow.engine.kernels import layout as L
-    from mcsflow.engine.kernels.body_taps import PAR_MIN, _body_rows, _body_rows_par
+    from mcsflow.engine.kernels.body_taps import _body_rows
 
     sim = bonded_specimen(table, window_max=15, threads=2)
     sim.run(400)
     assert sum(sim.crack_counts()) > 0  # some bonds gone: pairs, bonds and walls all present
     n = sim.state.n_discs
     nslot = n + sim.state.n_clumps
-    assert nslot >= PAR_MIN
     t = sim._taps
     t["s_body"][:nslot] = np.arange(nslot)
     t["s_until"][:nslot] = sim.step + 10
@@ -308,18 +307,11 @@ def test_parallel_body_sums_are_the_serial_ones(table: MaterialTable) -> None:
     sim._iv[L.IV_NSLOT] = nslot
     base = int(sim._iv[L.IV_NBTAP])
     assert t["u_step"].shape[0] >= base + nslot
-    cols = ("u_step", "u_body", "u_fx", "u_fy", "u_mxx", "u_mxy", "u_myx", "u_myy", "u_x",
-            "u_y", "u_nc")  # fmt: skip
     _body_rows(*sim._bundles(), nslot, base, sim.step)
-    serial = {c: t[c][base : base + nslot].copy() for c in cols}
-    for c in cols[2:]:
-        t[c][base : base + nslot] = np.nan if t[c].dtype == np.float64 else -1
-    with sim._threads():
-        _body_rows_par(*sim._bundles(), nslot, base, sim.step)
-    for c in cols:
-        assert np.array_equal(t[c][base : base + nslot], serial[c]), c
+    rows = slice(base, base + nslot)
     free = np.flatnonzero(sim.state.clump < 0)
+    assert np.array_equal(t["u_body"][rows], np.arange(nslot))
+    assert np.count_nonzero(t["u_nc"][rows][free]) > 0.5 * free.size
     f = sim._disc_f
-    assert np.count_nonzero(serial["u_nc"][free]) > 0.5 * free.size
-    assert np.array_equal(serial["u_fx"][free], -f["fx"][free])
-    assert np.array_equal(serial["u_fy"][free], -f["fy"][free])
+    assert np.array_equal(t["u_fx"][rows][free], -f["fx"][free])
+    assert np.array_equal(t["u_fy"][rows][free], -f["fy"][free])

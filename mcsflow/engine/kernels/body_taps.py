@@ -6,15 +6,10 @@ the sums from the step they touch; nothing has to look for them.  How long a slo
 the tap rule's (``tap_groups``; or W_max after the body's latest crack).
 """
 
-from numba import njit, prange
+from numba import njit
 
 from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.kernels.tap_geometry import pair_point, wall_point
-
-#: fixed split of the slots for the parallel sums (independent of the thread count)
-NPART = 8
-#: fewest slots summed in parallel (below: one thread, a parallel region costs more)
-PAR_MIN = 64
 
 
 @njit(cache=True)
@@ -65,9 +60,7 @@ def _rows(lo, hi, base, step, D, C, W, P, WC, B, s_body, u_step, u_body, u_fx, u
           u_mxy, u_myx, u_myy, u_x, u_y, u_nc):  # fmt: skip
     """Body-tap rows base + k of slots k = lo..hi-1 (see :func:`write_body_taps`), each body
     summed in a fixed order (its member discs; per disc: pairs where it is first, pairs where
-    it is second, bonds, walls): a row does not depend on which thread writes it.  The bundle
-    reads are hoisted here; the rows are written through the arrays passed (inside a prange
-    body a write through a bundle field is lost, see ``forces``)."""
+    it is second, bonds, walls).  The bundle reads are hoisted here."""
     n = D.x.shape[0]
     d_x = D.x
     d_y = D.y
@@ -193,31 +186,11 @@ def _rows(lo, hi, base, step, D, C, W, P, WC, B, s_body, u_step, u_body, u_fx, u
 
 @njit(cache=True)
 def _body_rows(D, C, W, P, WC, B, T, nslot, base, step):
-    """Every slot's row, serially."""
+    """Every slot's row, serially: one more parallel region per step costs more wall time
+    (waking the worker; on a loaded machine, waiting for a descheduled one) than the sums, on
+    the break-heavy bench at load 2 too (docs/ae.md "Cost of the body taps")."""
     _rows(0, nslot, base, step, D, C, W, P, WC, B, T.s_body, T.u_step, T.u_body, T.u_fx,
           T.u_fy, T.u_mxx, T.u_mxy, T.u_myx, T.u_myy, T.u_x, T.u_y, T.u_nc)  # fmt: skip
-
-
-@njit(cache=True, parallel=True)
-def _body_rows_par(D, C, W, P, WC, B, T, nslot, base, step):
-    """Every slot's row, the slots split into ``NPART`` fixed ranges run in parallel (the rows
-    are those of :func:`_body_rows`, bit for bit)."""
-    s_body = T.s_body
-    u_step = T.u_step
-    u_body = T.u_body
-    u_fx = T.u_fx
-    u_fy = T.u_fy
-    u_mxx = T.u_mxx
-    u_mxy = T.u_mxy
-    u_myx = T.u_myx
-    u_myy = T.u_myy
-    u_x = T.u_x
-    u_y = T.u_y
-    u_nc = T.u_nc
-    for c in prange(NPART):
-        _rows(c * nslot // NPART, (c + 1) * nslot // NPART, base, step, D, C, W, P, WC, B,
-              s_body, u_step, u_body, u_fx, u_fy, u_mxx, u_mxy, u_myx, u_myy, u_x, u_y,
-              u_nc)  # fmt: skip
 
 
 @njit(cache=True)
@@ -234,10 +207,7 @@ def write_body_taps(D, C, W, P, WC, B, T, iv, step):
     if nslot == 0:
         return
     base = iv[L.IV_NBTAP]
-    if nslot >= PAR_MIN:
-        _body_rows_par(D, C, W, P, WC, B, T, nslot, base, step)
-    else:
-        _body_rows(D, C, W, P, WC, B, T, nslot, base, step)
+    _body_rows(D, C, W, P, WC, B, T, nslot, base, step)
     iv[L.IV_NBTAP] = base + nslot
     k = 0
     for e in range(nslot):
