@@ -55,7 +55,7 @@ ST_OK = 0
 ST_BUFFERS_FULL = 1  # drain/grow crack+tap buffers, then continue (returned before a step)
 ST_NEED_PAIRS = 2  # grow the pair arrays to iv[IV_NEED], then continue
 ST_NEED_WALLC = 3  # grow the disc-wall arrays to iv[IV_NEED], then continue
-ST_NEED_TAPS = 4  # grow crack/active capacity (mid-step, redone exactly), then continue
+ST_NEED_TAPS = 4  # grow crack/active capacity (mid-step), then resume after the force pass
 ST_RUNAWAY = 5  # NaN or velocity above vmax: iv[IV_BAD_DISC], iv[IV_BAD_STEP]
 
 NCHUNK = 64  # fixed work split (independent of the thread count: determinism)

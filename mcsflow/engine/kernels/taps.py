@@ -112,8 +112,8 @@ def process_cracks(D, C, W, P, WC, B, T, iv, fp, nb, nchunk, chunk_breaks, step,
     until W_max steps after this step (:func:`open_body_tap`).  Returns 0, or the capacity
     needed (> 0; for the entries a bound: every listed pair, bond and wall pair of the source
     bodies) when the crack, entry or body-tap row buffers are too small (``iv[IV_NEED]``
-    for cracks/entries, ``iv[IV_NEED_U]`` for body-tap rows; nothing modified then: the step's
-    force part can be redone exactly).
+    for cracks/entries, ``iv[IV_NEED_U]`` for body-tap rows; nothing modified then: after the
+    buffers grow, the step resumes here, its force pass not run again, see ``IV_PHASE``).
     """
     taps_on = iv[14] == 1
     n = D.x.shape[0]
