@@ -160,9 +160,13 @@ def run_child(
     reader.start()
     interrupted = False
     while True:
+        # polled, not a blocking wait: a SIGINT that the kernel hands to the sampler or reader
+        # thread is only acted on when the main thread runs Python code again
         try:
-            _, status, usage = os.wait4(proc.pid, 0)
-            break
+            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+            if pid != 0:
+                break
+            time.sleep(0.05)
         except KeyboardInterrupt:
             interrupted = True
             if proc.poll() is None:
