@@ -728,6 +728,10 @@ def parse(argv: Sequence[str] | None) -> Options:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    if threading.current_thread() is threading.main_thread():
+        # Ctrl-C / SIGINT must reach the stages even when the parent started this script with
+        # SIGINT ignored (a background job of a non-interactive shell, some test runners)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         opt = parse(argv)
         pipe = Pipeline(opt)
