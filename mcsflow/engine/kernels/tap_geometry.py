@@ -79,27 +79,7 @@ def links_and_ref(s, o, P, WC, B):
 @njit(cache=True, inline="always")
 def find_links(s, o, P, WC, B):
     """(pair or disc-wall contact index, bond index) linking s and o; -1 where none."""
-    kp = -1
-    b = -1
-    if o >= 0:
-        lo = min(s, o)
-        hi = max(s, o)
-        for k in range(P.ptr[lo], P.ptr[lo + 1]):
-            if P.pj[k] == hi:
-                kp = k
-                break
-        for a in range(B.adj_ptr[s], B.adj_ptr[s + 1]):
-            bb = B.adj[a]
-            if bb < 0:
-                bb = -1 - bb
-            if B.i[bb] == o or B.j[bb] == o:
-                b = bb
-    else:
-        w = -1 - o
-        for k in range(WC.ptr[s], WC.ptr[s + 1]):
-            if WC.w[k] == w:
-                kp = k
-                break
+    kp, b, _fx, _fy = links_and_ref(s, o, P, WC, B)
     return kp, b
 
 
