@@ -123,14 +123,29 @@ def _simulate(study: Study, store: Path, threads: int) -> str:
     return how
 
 
-def _analyse(store: Path) -> dict[str, Any]:
-    """AE catalog + section-4 analysis written into the store; the record's numbers."""
+def _analyse(store: Path, threads: int = 1) -> dict[str, Any]:
+    """AE catalog + section-4 analysis written into the store; the record's numbers.
+
+    The dask arrays of the analysis are computed in this process, on ``threads`` local
+    threads. Inside a Dask worker the default scheduler would be the cluster itself: the member
+    would wait for its own small tasks behind the next member, which has taken the worker's
+    slot meanwhile (measured: a scale-1 member's record was held back for the whole next run).
+    """
+    import dask
+
     from mcsflow.ae.run import analyse_run
     from mcsflow.analysis.run_analysis import analyse_store, write_analysis
+
+    with dask.config.set(scheduler="threads", num_workers=max(1, int(threads))):
+        analyse_run(store, workers=0)
+        write_analysis(analyse_store(store))
+        return _record_numbers(store)
+
+
+def _record_numbers(store: Path) -> dict[str, Any]:
+    """The record's numbers from the store's ``analysis`` and ``history`` groups."""
     from mcsflow.io import open_group
 
-    analyse_run(store, workers=0)
-    write_analysis(analyse_store(store))
     ds = open_group(store, "analysis").load()
     out: dict[str, Any] = {}
     for name, var in ANALYSIS_FIELDS:
@@ -160,7 +175,7 @@ def run_member(study: Study, seed: int, store: str | Path, threads: int = 1) -> 
     store.parent.mkdir(parents=True, exist_ok=True)
     how = _simulate(study, store, threads)
     record: dict[str, Any] = {"seed": int(seed), "store": str(store), "status": "ok"}
-    record |= _analyse(store)
+    record |= _analyse(store, threads)
     record["wall_time"] = time.perf_counter() - t0
     record["how"] = how
     tmp = record_path(store).with_suffix(".tmp")
