@@ -135,23 +135,17 @@ def _analyse(store: Path, threads: int = 1) -> dict[str, Any]:
 
     from mcsflow.ae.run import analyse_run
     from mcsflow.analysis.run_analysis import analyse_store, write_analysis
-
-    with dask.config.set(scheduler="threads", num_workers=max(1, int(threads))):
-        analyse_run(store, workers=0)
-        write_analysis(analyse_store(store))
-        return _record_numbers(store)
-
-
-def _record_numbers(store: Path) -> dict[str, Any]:
-    """The record's numbers from the store's ``analysis`` and ``history`` groups."""
     from mcsflow.io import open_group
 
-    ds = open_group(store, "analysis").load()
+    with dask.config.set(scheduler="threads", num_workers=threads):
+        analyse_run(store, workers=0)
+        write_analysis(analyse_store(store))
+        ds = open_group(store, "analysis").load()
+        hist = open_group(store, "history")[["strain", "stress"]].load()
     out: dict[str, Any] = {}
     for name, var in ANALYSIS_FIELDS:
         v = ds[var].values.item() if var in ds else math.nan
         out[name] = int(v) if isinstance(v, int | np.integer) else float(v)
-    hist = open_group(store, "history")[["strain", "stress"]].load()
     out["curve_strain"] = hist["strain"].values.astype(float).tolist()
     out["curve_stress"] = hist["stress"].values.astype(float).tolist()
     return out
