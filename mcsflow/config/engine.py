@@ -8,6 +8,10 @@ from pydantic import Field, model_validator
 
 from mcsflow.config.base import Section
 
+SQRT2 = 2.0**0.5
+"""The largest safety factor: ``mcsflow.engine.diagnostics.STABLE_FACTOR`` (the guaranteed-stable
+multiple of the critical step estimate; config does not import the engine)."""
+
 
 class EngineConfig(Section):
     """Integration and neighbour-search settings (see pfc-lpbm-and-ae.md, damping and time step)."""
@@ -25,13 +29,17 @@ class EngineConfig(Section):
         description="local damping alpha [1]; overrides quality_factor when given",
     )
     safety_factor: float = Field(
-        0.8, gt=0.0, le=1.0, description="time step as a fraction of the critical step [1]"
+        0.8,
+        gt=0.0,
+        le=SQRT2,
+        description="time step as a multiple of the critical step estimate, at most sqrt(2) "
+        "(the guaranteed-stable bound; measured limit 2.1-2.2, docs/timestep.md) [1]",
     )
     timestep: float | None = Field(
         None,
         gt=0.0,
-        description="fixed time step [s]; refused if above the critical step; default: "
-        "safety_factor * critical",
+        description="fixed time step [s]; refused if above sqrt(2) x the critical step; "
+        "default: safety_factor * critical",
     )
     skin_ratio: float = Field(
         0.4, gt=0.0, le=2.0, description="Verlet skin as a fraction of the mean disc radius [1]"

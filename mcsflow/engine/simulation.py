@@ -23,7 +23,7 @@ import numpy as np
 from mcsflow.config.engine import EngineConfig
 from mcsflow.engine.bodies import THICKNESS_M, Bodies, pairs_within
 from mcsflow.engine.buffers import ModelBuffers
-from mcsflow.engine.diagnostics import Diagnostics
+from mcsflow.engine.diagnostics import STABLE_FACTOR, Diagnostics
 from mcsflow.engine.events import BODY_TAP_COLUMNS, CRACK_COLUMNS, TAP_COLUMNS, EventOutput
 from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.kernels.step import compute_forces, run_block
@@ -51,8 +51,8 @@ class Simulation(Restart, Diagnostics, QuasiStatic, Bodies, EventOutput):
     state: the initial :class:`DemState` (its arrays are owned and updated in place).
     table: contact-class parameters (Table 2) for the linear part and new bonds.
     damping: local damping α [1] (pfc-lpbm-and-ae.md: α = π / (2 Q_s), eq 15).
-    dt: time step [s]; default ``safety`` × :meth:`critical_timestep`; refused above critical.
-    safety: fraction of the critical step used when ``dt`` is None [1].
+    dt: time step [s]; default ``safety`` × :meth:`critical_timestep`; refused above √2 times it.
+    safety: multiple of the critical step used when ``dt`` is None (at most √2) [1].
     threads: numba threads (0 = all available).
     window_max: W_max, steps of AE tap rows after each crack (offsets 0..W_max).
     skin: Verlet skin [m] (default 0.4 × mean radius).
@@ -153,13 +153,15 @@ class Simulation(Restart, Diagnostics, QuasiStatic, Bodies, EventOutput):
     # ------------------------------------------------------------------ time
     @ModelBuffers.dt.setter
     def dt(self, value: float) -> None:
-        """Set Δt [s] (positive, finite, at most the critical step)."""
+        """Set Δt [s] (positive, finite, at most √2 × the critical step, ``STABLE_FACTOR``)."""
         crit = self.critical_timestep()
         if not (value > 0.0 and math.isfinite(value)):
             raise RunError(f"engine.timestep: must be positive and finite, got {value}")
-        if value > crit:
+        if value > STABLE_FACTOR * crit * (1.0 + 1e-12):
+            top = STABLE_FACTOR * crit
             raise RunError(
-                f"engine.timestep: {value:.4g} s is above the critical step {crit:.4g} s"
+                f"engine.timestep: {value:.4g} s is above the stable step {top:.4g} s "
+                f"(sqrt(2) x the critical step {crit:.4g} s)"
             )
         self._fp[L.FP_DT] = value
 

@@ -20,6 +20,7 @@ import numpy.typing as npt
 from mcsflow.config.ae import AEConfig
 from mcsflow.config.engine import EngineConfig
 from mcsflow.engine import Simulation
+from mcsflow.engine.diagnostics import STABLE_FACTOR
 from mcsflow.errors import ConfigError
 from mcsflow.materials import Material, MaterialTable, poisson_from_kratio, shear_wave_speed
 
@@ -30,14 +31,15 @@ _WAVE_CLASS = {int(Material.SAND): 0, int(Material.CALCITE): 2}
 
 
 def set_timestep(eng: EngineConfig, sim: Simulation) -> float:
-    """Set Δt [s] of ``sim``: ``engine.timestep`` if given (refused above the critical step),
-    else ``safety_factor`` × the critical step. Returns Δt."""
+    """Set Δt [s] of ``sim``: ``engine.timestep`` if given (refused above √2 × the critical
+    step, the guaranteed-stable bound), else ``safety_factor`` × the critical step. Returns Δt."""
     crit = sim.critical_timestep()
     if eng.timestep is not None:
-        if eng.timestep > crit:
+        if eng.timestep > STABLE_FACTOR * crit:
             raise ConfigError(
-                f"engine.timestep: {eng.timestep:.4g} s is above the critical step "
-                f"{crit:.4g} s of this specimen; lower it or leave it unset "
+                f"engine.timestep: {eng.timestep:.4g} s is above the stable step "
+                f"{STABLE_FACTOR * crit:.4g} s of this specimen (sqrt(2) x its critical step "
+                f"{crit:.4g} s); lower it or leave it unset "
                 f"(default {eng.safety_factor} x critical)"
             )
         sim.dt = eng.timestep

@@ -16,17 +16,17 @@ def _pair(table: MaterialTable) -> Simulation:
     return Simulation(st, table, damping=0.0)
 
 
-def test_timestep_above_critical_is_refused(table: MaterialTable) -> None:
-    """A step above the critical one raises with the key and both values; below is accepted."""
+def test_timestep_above_the_stable_bound_is_refused(table: MaterialTable) -> None:
+    """A step above √2 × the critical one raises with the key and the values; below is accepted."""
     sim = _pair(table)
     crit = sim.critical_timestep()
-    with pytest.raises(RunError, match=r"engine\.timestep: .* above the critical step") as err:
-        sim.dt = 1.01 * crit
-    assert "\n" not in str(err.value)
-    sim.dt = 0.99 * crit
-    assert sim.dt == 0.99 * crit
+    with pytest.raises(RunError, match=r"engine\.timestep: .* above the stable step") as err:
+        sim.dt = 1.42 * crit
+    assert "\n" not in str(err.value) and f"{crit:.4g}" in str(err.value)
+    sim.dt = 1.41 * crit
+    assert sim.dt == 1.41 * crit
     st = DemState.from_arrays([0.0, 2.0 * R], [0.0, 0.0], [R, R])
-    with pytest.raises(RunError, match="above the critical step"):
+    with pytest.raises(RunError, match="above the stable step"):
         Simulation(st, table, damping=0.0, dt=10.0 * crit)
 
 

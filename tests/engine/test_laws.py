@@ -12,6 +12,7 @@ import pytest
 from mcsflow.engine import BOND_INTACT, BOND_SHEAR, DemState, Simulation
 from mcsflow.engine.kernels.contact_linear import linear_pair
 from mcsflow.engine.kernels.contact_pbond import pbond_pair
+from mcsflow.errors import RunError
 from mcsflow.materials import MaterialTable
 from tests.engine.helpers import pair_frame
 
@@ -264,6 +265,48 @@ def test_explicit_scheme_is_stable_at_the_critical_step(table: MaterialTable) ->
         worst = max(worst, abs(float(one.y[0]) - (R - ov)))
     bound = 0.2 * ov / math.sqrt(1.0 - (0.5 * wdt) ** 2)
     assert 0.2 * ov <= worst <= bound * (1 + 1e-6)
+
+
+def _pair_normal_mode(table: MaterialTable, factor: float, steps: int) -> tuple[float, float]:
+    """Largest change of the gap [m] of an undamped bonded pair (rings, so translation sets the
+    estimate; a gap, so the bond is the only spring) started in its normal mode with amplitude A,
+    and A [m], at Δt = factor × estimate."""
+    gap = 1.0e-6
+    st = DemState.from_arrays([0.0, 2.0 * R + gap], [0.0, 0.0], [R, R], density=RHO)
+    st.inertia[:] *= 100.0
+    sim = Simulation(st, table, damping=0.0)
+    sim.install_bonds([0], [1], [1.0], [1e30], [1e30])
+    m = float(st.mass[0])
+    k = table[0].emod / (2.0 * R) * 2.0 * R  # k̄_n Ā, λ̄ = 1
+    crit = sim.critical_timestep()
+    assert crit == pytest.approx(math.sqrt(m / k), rel=1e-12)
+    sim._fp[0] = factor * crit  # past the refusal on purpose for factors above √2
+    amp = 0.05 * gap
+    u = 0.5 * amp * math.sqrt(2.0 * k / m)  # relative speed 2u = A ω, ω² = 2k/m
+    st.vx[:] = [-u, u]
+    d0 = float(st.x[1] - st.x[0])
+    worst = 0.0
+    for _ in range(steps):
+        sim.run(1)
+        worst = max(worst, abs(float(st.x[1] - st.x[0]) - d0))
+    return worst, amp
+
+
+def test_pair_is_stable_up_to_root_two_times_the_estimate(table: MaterialTable) -> None:
+    """Two equal discs on one spring k: each body's estimate is √(m/k), the relative mode has
+    ω² = 2k/m, so central differences are stable up to Δt = 2/ω = √2 √(m/k) — the bound
+    ``STABLE_FACTOR`` that a run may step up to, tight for this pair. At 1.40 the amplitude keeps
+    the scheme's invariant A / √(1 − (ωΔt/2)²) ≈ 7.1 A; at 1.44 it grows until the run stops."""
+    from mcsflow.config.engine import SQRT2
+    from mcsflow.engine.diagnostics import STABLE_FACTOR
+
+    assert STABLE_FACTOR == SQRT2  # the config's bound on safety_factor is the engine's
+    assert abs(STABLE_FACTOR - math.sqrt(2.0)) < 1e-15
+    worst, amp = _pair_normal_mode(table, 1.40, 2000)
+    wdt = 1.40 * math.sqrt(2.0)
+    assert amp <= worst <= 1.05 * amp / math.sqrt(1.0 - (0.5 * wdt) ** 2)
+    with pytest.raises(RunError, match="ran away"):  # ×1.46 a step: past 1000 m/s in 40
+        _pair_normal_mode(table, 1.44, 40)
 
 
 def test_running_bond_with_friction_angle(table: MaterialTable) -> None:

@@ -26,13 +26,16 @@ def _pair_sim() -> Simulation:
     return sim
 
 
-def test_timestep_above_critical_is_refused() -> None:
+def test_timestep_above_the_stable_bound_is_refused() -> None:
     sim = _pair_sim()
     crit = sim.critical_timestep()
-    with pytest.raises(ConfigError, match=r"^engine\.timestep: .* above the critical step"):
-        set_timestep(EngineConfig(timestep=1.01 * crit), sim)
+    with pytest.raises(ConfigError, match=r"^engine\.timestep: .* above the stable step"):
+        set_timestep(EngineConfig(timestep=1.42 * crit), sim)
     assert set_timestep(EngineConfig(timestep=0.5 * crit), sim) == 0.5 * crit
     assert set_timestep(EngineConfig(safety_factor=0.8), sim) == pytest.approx(0.8 * crit)
+    assert set_timestep(EngineConfig(safety_factor=1.4), sim) == pytest.approx(1.4 * crit)
+    with pytest.raises(ValueError, match="safety_factor"):
+        EngineConfig(safety_factor=1.5)
 
 
 def test_window_rules_in_steps() -> None:
