@@ -2,15 +2,22 @@
 
 from __future__ import annotations
 
+import math
 from typing import Self
 
 from pydantic import Field, model_validator
 
 from mcsflow.config.base import Section
 
-SQRT2 = 2.0**0.5
-"""The largest safety factor: ``mcsflow.engine.diagnostics.STABLE_FACTOR`` (the guaranteed-stable
-multiple of the critical step estimate; config does not import the engine)."""
+STABLE_FACTOR = math.sqrt(2.0)
+"""Largest Δt / critical step estimate a run accepts, and the largest ``safety_factor`` [1].
+
+Each body's step √(m/k) sums the stiffness k of all its contacts and bonds. In the equations of
+motion M⁻¹K a row holds k/m on the diagonal and at most k/m off it, so (Gershgorin) the highest
+frequency obeys ω² ≤ 2k/m and central differences, stable for Δt < 2/ω, are stable up to √2
+times the estimate. Measured on the typical specimen, bonded and cracked: stable up to
+2.1–2.2 times it (docs/timestep.md).
+"""
 
 
 class EngineConfig(Section):
@@ -31,7 +38,7 @@ class EngineConfig(Section):
     safety_factor: float = Field(
         0.8,
         gt=0.0,
-        le=SQRT2,
+        le=STABLE_FACTOR,
         description="time step as a multiple of the critical step estimate, at most sqrt(2) "
         "(the guaranteed-stable bound; measured limit 2.1-2.2, docs/timestep.md) [1]",
     )

@@ -18,16 +18,6 @@ from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.kernels import measures
 from mcsflow.engine.state import BOND_INTACT
 
-STABLE_FACTOR = math.sqrt(2.0)
-"""Largest Δt / :meth:`Diagnostics.critical_timestep` a run accepts [1].
-
-Each body's step √(m/k) sums the stiffness k of all its contacts and bonds. In the equations of
-motion M⁻¹K a row holds k/m on the diagonal and at most k/m off it, so (Gershgorin) the highest
-frequency obeys ω² ≤ 2k/m and central differences, stable for Δt < 2/ω, are stable up to √2
-times the estimate. Measured on the typical specimen, bonded and cracked: stable up to
-2.1–2.2 times it (docs/timestep.md).
-"""
-
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
 
@@ -129,7 +119,7 @@ class Diagnostics(ModelBuffers):
         """Critical step estimate: min over bodies of √(m / k_tran) and √(I / k_rot) [s].
 
         A run steps with ``engine.safety_factor`` × this estimate and refuses more than
-        :data:`STABLE_FACTOR` (√2) times it.
+        :data:`mcsflow.config.engine.STABLE_FACTOR` (√2) times it.
 
         k_tran sums max(k_n, k_s) of touching linear contacts (incl. walls) and max(k̄_n, k̄_s)·Ā
         of intact bonds; k_rot sums k_s a² (a = lever arm to the contact point) and

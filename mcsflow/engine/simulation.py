@@ -20,10 +20,10 @@ import math
 
 import numpy as np
 
-from mcsflow.config.engine import EngineConfig
+from mcsflow.config.engine import STABLE_FACTOR, EngineConfig
 from mcsflow.engine.bodies import THICKNESS_M, Bodies, pairs_within
 from mcsflow.engine.buffers import ModelBuffers
-from mcsflow.engine.diagnostics import STABLE_FACTOR, Diagnostics
+from mcsflow.engine.diagnostics import Diagnostics
 from mcsflow.engine.events import BODY_TAP_COLUMNS, CRACK_COLUMNS, TAP_COLUMNS, EventOutput
 from mcsflow.engine.kernels import layout as L
 from mcsflow.engine.kernels.step import compute_forces, run_block
@@ -157,8 +157,8 @@ class Simulation(Restart, Diagnostics, QuasiStatic, Bodies, EventOutput):
         crit = self.critical_timestep()
         if not (value > 0.0 and math.isfinite(value)):
             raise RunError(f"engine.timestep: must be positive and finite, got {value}")
-        if value > STABLE_FACTOR * crit * (1.0 + 1e-12):
-            top = STABLE_FACTOR * crit
+        top = STABLE_FACTOR * crit
+        if value > top:
             raise RunError(
                 f"engine.timestep: {value:.4g} s is above the stable step {top:.4g} s "
                 f"(sqrt(2) x the critical step {crit:.4g} s)"

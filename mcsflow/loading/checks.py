@@ -18,9 +18,8 @@ import numpy as np
 import numpy.typing as npt
 
 from mcsflow.config.ae import AEConfig
-from mcsflow.config.engine import EngineConfig
+from mcsflow.config.engine import STABLE_FACTOR, EngineConfig
 from mcsflow.engine import Simulation
-from mcsflow.engine.diagnostics import STABLE_FACTOR
 from mcsflow.errors import ConfigError
 from mcsflow.materials import Material, MaterialTable, poisson_from_kratio, shear_wave_speed
 

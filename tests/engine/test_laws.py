@@ -297,10 +297,8 @@ def test_pair_is_stable_up_to_root_two_times_the_estimate(table: MaterialTable) 
     ω² = 2k/m, so central differences are stable up to Δt = 2/ω = √2 √(m/k) — the bound
     ``STABLE_FACTOR`` that a run may step up to, tight for this pair. At 1.40 the amplitude keeps
     the scheme's invariant A / √(1 − (ωΔt/2)²) ≈ 7.1 A; at 1.44 it grows until the run stops."""
-    from mcsflow.config.engine import SQRT2
-    from mcsflow.engine.diagnostics import STABLE_FACTOR
+    from mcsflow.config.engine import STABLE_FACTOR
 
-    assert STABLE_FACTOR == SQRT2  # the config's bound on safety_factor is the engine's
     assert abs(STABLE_FACTOR - math.sqrt(2.0)) < 1e-15
     worst, amp = _pair_normal_mode(table, 1.40, 2000)
     wdt = 1.40 * math.sqrt(2.0)
