@@ -1,12 +1,15 @@
 """Engine throughput beside the LAMMPS BPM peer, on identical discs, in one command.
 
 usage: python benchmarks/bench_engine.py [--n 40000] [--steps 1000] [--threads 2] [--repeats 3]
-       [--no-peer]
+       [--rounds 1] [--no-peer]
 
-Runs ``mcsflow bench engine --packing shared/peers/data/packing_N.txt --json`` ``repeats`` times
-(median), then ``shared/peers/lammps/run_bpm.sh N threads steps`` once if it exists, and prints
-both figures and their ratio. The engine benchmark checks its own result (finite state, no broken
-bond, bounded energy) and fails otherwise.
+Each round runs ``mcsflow bench engine --packing shared/peers/data/packing_N.txt --json``
+``repeats`` times (median), then ``shared/peers/lammps/run_bpm.sh N threads steps`` once if it
+exists, and prints both figures and their ratio. With ``--rounds R`` the rounds are interleaved
+in one command and the last lines give the medians over the rounds (mcsflow, LAMMPS, ratio): on
+a shared machine the ratio of one round swings by more than most changes being measured. The
+engine benchmark checks its own result (finite state, no broken bond, bounded energy) and fails
+otherwise.
 """
 
 from __future__ import annotations
@@ -51,8 +54,27 @@ def main() -> int:
     ap.add_argument("--steps", type=int, default=1000)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--rounds", type=int, default=1)
     ap.add_argument("--no-peer", action="store_true")
     a = ap.parse_args()
+    if a.repeats < 1 or a.rounds < 1:
+        print("bench_engine: --repeats and --rounds must be at least 1", file=sys.stderr)
+        return 2
+    rounds = [one_round(a) for _ in range(a.rounds)]
+    if a.rounds > 1:
+        ours_med = statistics.median(r[0] for r in rounds)
+        print(f"mcsflow, median of {a.rounds} rounds: {ours_med:.4g} particle-steps/s")
+        peers = [r for r in rounds if r[1] is not None]
+        if peers:
+            lmp_med = statistics.median(r[1] for r in peers)  # type: ignore[misc]
+            ratio = statistics.median(r[0] / r[1] for r in peers)  # type: ignore[operator]
+            print(f"lammps bpm, median of {len(peers)} rounds: {lmp_med:.4g} particle-steps/s")
+            print(f"ratio mcsflow/lammps, median of the rounds' ratios: {ratio:.2f}")
+    return 0
+
+
+def one_round(a: argparse.Namespace) -> tuple[float, float | None]:
+    """One round: ``repeats`` engine runs (median), then the peer once; prints and returns both."""
     runs = [ours(a.n, a.steps, a.threads) for _ in range(a.repeats)]
     med = statistics.median(r["particle_steps_per_s"] for r in runs)
     cmed = statistics.median(r["contact_steps_per_s"] for r in runs)
@@ -66,7 +88,7 @@ def main() -> int:
     lmp = None if a.no_peer else peer(a.n, a.steps, a.threads)
     if lmp is not None:
         print(f"lammps bpm: {lmp:.4g} particle-steps/s, ratio mcsflow/lammps = {med / lmp:.2f}")
-    return 0
+    return med, lmp
 
 
 if __name__ == "__main__":

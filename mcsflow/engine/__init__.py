@@ -8,27 +8,23 @@ Public API (see ``docs/engine.md``):
   ``run(nsteps)`` advances whole blocks in one compiled call.
 - :func:`pairs_within` — disc pairs closer than a gap (cell list, O(N)), for specimen building.
 
-Threading: numba's ``workqueue`` layer is chosen unless ``NUMBA_THREADING_LAYER`` is set. On a
-shared 2-core machine the OpenMP layer's sleeping workers made every parallel region wait for a
-scheduler slice (2 threads 4-6x slower than 1 under load, measured); workqueue degrades
-gracefully. It must be chosen before the thread pool starts (first import of the kernels).
+Threading: OpenMP with passive waiting when it loads, else numba's ``workqueue`` layer, unless
+``NUMBA_THREADING_LAYER`` is set (:mod:`mcsflow.engine.thread_layer`, measured there). It must be
+chosen before the thread pool starts (``kernels/__init__`` starts it).
 """
 
-import os
+from mcsflow.engine.thread_layer import configure as _configure_threads
 
-import numba
+_configure_threads()  # before kernels/__init__ starts numba's threads (and loads libgomp)
 
-if "NUMBA_THREADING_LAYER" not in os.environ:
-    numba.config.THREADING_LAYER = "workqueue"
-
-from mcsflow.engine.simulation import (
+from mcsflow.engine.simulation import (  # noqa: E402
     BODY_TAP_COLUMNS,
     CRACK_COLUMNS,
     TAP_COLUMNS,
     Simulation,
     pairs_within,
 )
-from mcsflow.engine.state import (
+from mcsflow.engine.state import (  # noqa: E402
     BOND_INTACT,
     BOND_NEVER,
     BOND_SHEAR,
