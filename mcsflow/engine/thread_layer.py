@@ -1,15 +1,16 @@
 """Which numba threading layer the engine's parallel kernels run on (chosen once per process).
 
-Measured on the 2-core machine (real scale-1 state, 200k discs, 2 threads; `docs/engine.md`,
-"Threading"): OpenMP with passive waiting is 20-25 % faster per step than numba's ``workqueue``
-layer on a quiet machine (the 40k engine benchmark: 40-50 %), and as fast as ``workqueue``
-under load (one or two other busy processes) and with one thread. OpenMP's default *active*
-waiting is what made it slow under load (its spinning workers take the cores that the
+Measured on the 2-core machine (`docs/engine.md`, "Threading"; alternating pairs on a noisy
+shared host): OpenMP with passive waiting runs the 40k engine benchmark 1.29x faster than
+numba's ``workqueue`` layer (median of 10 pairs) and the scale-0.1 run in about half the time;
+on the 200k scale-1 specimen the gain (5-20 %) is within the host's noise. Beside one or two
+other busy processes, and with one thread, it is as fast as ``workqueue``. OpenMP's default
+*active* waiting is what made it slow under load (its spinning workers take the cores that the
 preempted thread needs), so the engine asks for ``OMP_WAIT_POLICY=passive``.
 
-The policy is read once, when libgomp is loaded (the first parallel kernel). If libgomp is
-already in the process (loaded by another library) and nobody set the policy, it can no longer
-be set: the engine then takes ``workqueue``. ``NUMBA_THREADING_LAYER`` (or
+The policy is read once, when libgomp is loaded (``kernels/__init__`` starts numba's pool).
+If libgomp is already in the process (loaded by another library) and nobody set the policy, it
+can no longer be set: the engine then takes ``workqueue``. ``NUMBA_THREADING_LAYER`` (or
 ``NUMBA_THREADING_LAYER_PRIORITY``) in the environment overrides all of this.
 """
 
