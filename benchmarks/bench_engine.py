@@ -64,11 +64,11 @@ def main() -> int:
     if a.rounds > 1:
         ours_med = statistics.median(r[0] for r in rounds)
         print(f"mcsflow, median of {a.rounds} rounds: {ours_med:.4g} particle-steps/s")
-        peers = [r for r in rounds if r[1] is not None]
-        if peers:
-            lmp_med = statistics.median(r[1] for r in peers)  # type: ignore[misc]
-            ratio = statistics.median(r[0] / r[1] for r in peers)  # type: ignore[operator]
-            print(f"lammps bpm, median of {len(peers)} rounds: {lmp_med:.4g} particle-steps/s")
+        pairs = [(o, p) for o, p in rounds if p is not None]
+        if pairs:
+            lmp_med = statistics.median(p for _, p in pairs)
+            ratio = statistics.median(o / p for o, p in pairs)
+            print(f"lammps bpm, median of {len(pairs)} rounds: {lmp_med:.4g} particle-steps/s")
             print(f"ratio mcsflow/lammps, median of the rounds' ratios: {ratio:.2f}")
     return 0
 

@@ -9,6 +9,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -54,7 +55,7 @@ def _omp_loads() -> bool:
     return res.returncode == 0
 
 
-def _probe(extra_env: dict[str, str], pre: str = "none", lib: str = "") -> dict[str, object]:
+def _probe(extra_env: dict[str, str], pre: str = "none", lib: str = "") -> dict[str, Any]:
     env = {k: v for k, v in os.environ.items() if k not in OWN_KEYS}
     env |= {"PYTHONPATH": str(ROOT), "NUMBA_NUM_THREADS": "2", **extra_env}
     res = subprocess.run(
@@ -116,7 +117,7 @@ def test_fresh_process_layers_and_identical_results() -> None:
     assert default["wait"] == "passive"
     assert forced["layer"] == "workqueue"
     assert forced["wait"] is None
-    assert int(default["cracks"]) > 10  # a break-heavy run  # type: ignore[call-overload]
+    assert default["cracks"] > 10  # a break-heavy run
     assert default["digest"] == forced["digest"]
 
 
