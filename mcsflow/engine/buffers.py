@@ -123,6 +123,23 @@ class ModelBuffers:
             for c, k in enumerate(("fn", "fs", "m"))
         }
 
+    def _kernel_bond_hist(self) -> dict[str, np.ndarray]:
+        """The (2, nb) history views as the kernels take them: always strided (numba layout A).
+
+        numpy calls an empty view contiguous, so a model without bonds (genesis) would give the
+        kernels a C-layout array and numba a second compiled copy of the step loop and of every
+        kernel that takes the bonds. Without bonds the kernels get (2, 1) stride-0 views of a
+        zero row instead, which they never index (their loops run over ``B.i``).
+        """
+        if self._bond_h.shape[0] > 0:
+            return self._bond_hist
+        row = np.zeros((1, 3))
+        st = row.strides
+        return {
+            k: np.lib.stride_tricks.as_strided(row[:, c], (2, 1), (0, st[0]))
+            for c, k in enumerate(("fn", "fs", "m"))
+        }
+
     def _bond_adj(self) -> None:
         s = self.state
         n = s.n_discs
@@ -162,7 +179,7 @@ class ModelBuffers:
         )  # fmt: skip
         w = self._wc
         WC = L.WallC(w["ptr"], w["d"], w["w"], w["fs"], w["fx"], w["fy"], w["tq"])
-        h = self._bond_hist
+        h = self._kernel_bond_hist()
         o = self._bond_out
         B = L.Bonds(
             *self._bond_ij, s.bond_class, s.bond_rbar, s.bond_kn, s.bond_ks, s.bond_ten,

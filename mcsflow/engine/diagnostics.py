@@ -91,13 +91,12 @@ class Diagnostics(ModelBuffers):
         pass, :func:`mcsflow.engine.kernels.measures.strain_energy`)."""
         s = self.state
         p = int(self._iv[L.IV_PARITY])
-        h = self._bond_hist
         e = measures.strain_energy(
             s.x, s.y, s.radius, s.material, self._pairs["pi"], self._pairs["pj"],
             self._pairs["fs"][p], int(self._iv[L.IV_NPAIRS]), self.table.column("emod"),
             self.table.column("kratio"), self._wc["fx"], self._wc["fy"], self._wc["fs"][p],
             int(self._iv[L.IV_NWC]), s.bond_state, s.bond_rbar, s.bond_kn, s.bond_ks,
-            h["fn"][p], h["fs"][p], h["m"][p], 1.0,
+            self._bond_h, 1.0,
         )  # fmt: skip
         return float(e)
 

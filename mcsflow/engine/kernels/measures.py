@@ -51,14 +51,15 @@ def contact_counts(
 @njit(cache=True)
 def strain_energy(
     x, y, r, mat, p_i, p_j, p_fs, npairs, emod, kratio, wc_fx, wc_fy, wc_fs, nwc,
-    b_state, b_rbar, b_kn, b_ks, b_fn, b_fs, b_m, thickness,
+    b_state, b_rbar, b_kn, b_ks, b_h, thickness,
 ):  # fmt: skip
     """Elastic energy [J per m of thickness ``thickness``] of the linear springs of touching
     pairs (½ k_n δ² + ½ F_s²/k_s, k_n = 2 t E* min(R_i, R_j)/(R_i + R_j) of class mat_i + mat_j,
     k_s = k_n/κ*), of the wall springs (class 3, k_n = 2 t E*) and of the intact bonds
     (½ F̄_n²/(k̄_n A) + ½ F̄_s²/(k̄_s A) + ½ M̄²/(k̄_n I), A = 2 R̄ t, I = 2 R̄³ t/3).
 
-    ``p_fs``, ``wc_fs``, ``b_fn`` … are the current rows of the double-buffered histories."""
+    ``p_fs``, ``wc_fs`` are the current rows of the double-buffered histories; ``b_h`` (nb, 3) is
+    the bond history record (F̄_n, F̄_s, M̄ per bond, updated in place)."""
     e = 0.0
     for k in range(npairs):
         i = p_i[k]
@@ -83,9 +84,10 @@ def strain_energy(
             rb = b_rbar[b]
             area = 2.0 * rb * thickness
             inert = (2.0 / 3.0) * rb * rb * rb * thickness
+            fn = b_h[b, 0]
+            fs = b_h[b, 1]
+            m = b_h[b, 2]
             e += 0.5 * (
-                b_fn[b] * b_fn[b] / (b_kn[b] * area)
-                + b_fs[b] * b_fs[b] / (b_ks[b] * area)
-                + b_m[b] * b_m[b] / (b_kn[b] * inert)
+                fn * fn / (b_kn[b] * area) + fs * fs / (b_ks[b] * area) + m * m / (b_kn[b] * inert)
             )
     return e
