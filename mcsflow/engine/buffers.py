@@ -61,6 +61,7 @@ class ModelBuffers:
     _wall_ref: dict[str, np.ndarray]
     _bond_h: F64
     _bond_hist: dict[str, np.ndarray]
+    _bond_hist_k: dict[str, np.ndarray]
     _bond_out: dict[str, np.ndarray]
     _taps: dict[str, np.ndarray]
     _badj_ptr: I64
@@ -114,31 +115,17 @@ class ModelBuffers:
         after its force pass resumes after it, see ``kernels.step``). ``_bond_hist`` holds the
         (2, nb) views ``fn, fs, m`` of it that the crack and tap kernels and the checkpoint read
         as the double-buffered rows ``[parity, b]``: both rows are the same memory (stride 0).
+
+        ``_bond_hist_k`` is what the kernels get: the same views, or without bonds (2, 1) views
+        of a zero row, which they never index (their loops run over ``B.i``). numpy calls an
+        empty view contiguous, so a bondless model (genesis) would otherwise hand numba a
+        C-layout array and cost a second compiled copy of the step loop and of every kernel
+        that takes the bonds.
         """
         self._bond_h = np.ascontiguousarray(h, dtype=np.float64).reshape(-1, 3)
+        self._bond_hist = _row_views(self._bond_h)
         nb = self._bond_h.shape[0]
-        st = self._bond_h.strides
-        self._bond_hist = {
-            k: np.lib.stride_tricks.as_strided(self._bond_h[:, c], (2, nb), (0, st[0]))
-            for c, k in enumerate(("fn", "fs", "m"))
-        }
-
-    def _kernel_bond_hist(self) -> dict[str, np.ndarray]:
-        """The (2, nb) history views as the kernels take them: always strided (numba layout A).
-
-        numpy calls an empty view contiguous, so a model without bonds (genesis) would give the
-        kernels a C-layout array and numba a second compiled copy of the step loop and of every
-        kernel that takes the bonds. Without bonds the kernels get (2, 1) stride-0 views of a
-        zero row instead, which they never index (their loops run over ``B.i``).
-        """
-        if self._bond_h.shape[0] > 0:
-            return self._bond_hist
-        row = np.zeros((1, 3))
-        st = row.strides
-        return {
-            k: np.lib.stride_tricks.as_strided(row[:, c], (2, 1), (0, st[0]))
-            for c, k in enumerate(("fn", "fs", "m"))
-        }
+        self._bond_hist_k = self._bond_hist if nb else _row_views(np.zeros((1, 3)))
 
     def _bond_adj(self) -> None:
         s = self.state
@@ -179,7 +166,7 @@ class ModelBuffers:
         )  # fmt: skip
         w = self._wc
         WC = L.WallC(w["ptr"], w["d"], w["w"], w["fs"], w["fx"], w["fy"], w["tq"])
-        h = self._kernel_bond_hist()
+        h = self._bond_hist_k
         o = self._bond_out
         B = L.Bonds(
             *self._bond_ij, s.bond_class, s.bond_rbar, s.bond_kn, s.bond_ks, s.bond_ten,
@@ -280,3 +267,12 @@ class ThreadScope:
     def __exit__(self, *exc: object) -> None:
         if self.threads > 0:
             numba.set_num_threads(self.old)
+
+
+def _row_views(rec: F64) -> dict[str, np.ndarray]:
+    """(2, nb) stride-0 views ``fn, fs, m`` of the columns of a record ``rec`` (nb, 3)."""
+    st = rec.strides
+    return {
+        k: np.lib.stride_tricks.as_strided(rec[:, c], (2, rec.shape[0]), (0, st[0]))
+        for c, k in enumerate(("fn", "fs", "m"))
+    }
