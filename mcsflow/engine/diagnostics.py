@@ -47,6 +47,21 @@ class Diagnostics(ModelBuffers):
         )  # fmt: skip
         return out
 
+    def in_contact(self, *, walls: bool = True) -> npt.NDArray[np.bool_]:
+        """Mask (n,) of the discs with at least one contact: ``contact_counts(walls=walls) > 0``,
+        found per disc in one parallel pass that stops at the first contact (a history sample
+        asks for it to find the specimen body)."""
+        s = self.state
+        out = np.empty(s.n_discs, dtype=np.uint8)
+        p, w = self._pairs, self._wc
+        with self._threads():
+            measures.in_contact(
+                s.x, s.y, s.radius, p["pi"], p["pj"], p["ptr"], p["in_ptr"], p["in_idx"],
+                s.bond_state, self._badj_ptr, self._badj, w["ptr"], w["fx"], w["fy"], walls,
+                L.NCHUNK, out,
+            )  # fmt: skip
+        return out.view(np.bool_)
+
     def kinetic_energy(self, *, synchronous: bool = False) -> float:
         """Translational + rotational kinetic energy [J per m].
 
@@ -87,17 +102,21 @@ class Diagnostics(ModelBuffers):
         return float(e)
 
     def strain_energy(self) -> float:
-        """Elastic energy in linear springs, wall springs and bonds [J per m] (one compiled
-        pass, :func:`mcsflow.engine.kernels.measures.strain_energy`)."""
+        """Elastic energy in linear springs, wall springs and bonds [J per m]
+        (:func:`mcsflow.engine.kernels.measures.strain_energy`: the terms in parallel, their sum
+        in row order)."""
         s = self.state
         p = int(self._iv[L.IV_PARITY])
-        e = measures.strain_energy(
-            s.x, s.y, s.radius, s.material, self._pairs["pi"], self._pairs["pj"],
-            self._pairs["fs"][p], int(self._iv[L.IV_NPAIRS]), self.table.column("emod"),
-            self.table.column("kratio"), self._wc["fx"], self._wc["fy"], self._wc["fs"][p],
-            int(self._iv[L.IV_NWC]), s.bond_state, s.bond_rbar, s.bond_kn, s.bond_ks,
-            self._bond_h, 1.0,
-        )  # fmt: skip
+        npairs, nwc = int(self._iv[L.IV_NPAIRS]), int(self._iv[L.IV_NWC])
+        terms = np.empty(npairs + nwc + s.n_bonds)
+        with self._threads():
+            e = measures.strain_energy(
+                s.x, s.y, s.radius, s.material, self._pairs["pi"], self._pairs["pj"],
+                self._pairs["fs"][p], npairs, self.table.column("emod"),
+                self.table.column("kratio"), self._wc["fx"], self._wc["fy"], self._wc["fs"][p],
+                nwc, s.bond_state, s.bond_rbar, s.bond_kn, s.bond_ks, self._bond_h, 1.0,
+                L.NCHUNK, terms,
+            )  # fmt: skip
         return float(e)
 
     def unbalanced_force_ratio(self) -> float:

@@ -70,7 +70,7 @@ def specimen_body(sim: Simulation) -> np.ndarray:
     would inflate the width (and deflate the stress) without bound.
     """
     s = sim.state
-    body = sim.contact_counts(walls=True) > 0
+    body = sim.in_contact(walls=True)
     members = s.clump >= 0
     if np.any(members):
         nc = int(s.clump_mass.shape[0])
