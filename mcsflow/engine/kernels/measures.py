@@ -1,11 +1,12 @@
 """Read-only measures over the pair, wall-contact and bond rows: contact counts, the discs in
 contact, strain energy.
 
-A history sample asks for them once per ``output.history_every`` steps: no sort, no temporary
-arrays of the pair count. The touch test is the one of
+A history sample asks for ``in_contact`` and ``strain_energy`` once per
+``output.history_every`` steps. The touch test is the one of
 :meth:`~mcsflow.engine.diagnostics.Diagnostics.contacts`: overlap R_i + R_j − hypot(Δx, Δy) > 0.
-``in_contact`` runs per disc over the adjacency lists (parallel, each disc writes its own
-row); the others are serial passes over the rows.
+``contact_counts`` is one serial pass over the rows (no sort, no temporaries); ``in_contact``
+runs per disc over its adjacency lists in parallel (each disc writes its own row);
+``strain_energy`` writes one term per row in parallel and sums them serially in row order.
 """
 
 import math
@@ -56,41 +57,43 @@ def contact_counts(
                 out[wc_d[k]] += 1
 
 
+@njit(cache=True, inline="always")
+def _has_contact(
+    d, x, y, r, p_pi, p_pj, p_ptr, p_in_ptr, p_in_idx, b_state, adj_ptr, adj, wc_ptr, wc_fx,
+    wc_fy, walls,
+) -> bool:  # fmt: skip
+    """True at disc d's first contact: an intact bond, a touching pair (as first disc through
+    ``p_ptr``, as second through ``p_in_ptr``/``p_in_idx``) or, with ``walls``, a wall contact
+    that carries a force."""
+    for a in range(adj_ptr[d], adj_ptr[d + 1]):
+        b = adj[a]
+        if b_state[b if b >= 0 else -1 - b] == 3:
+            return True
+    for k in range(p_ptr[d], p_ptr[d + 1]):
+        if _touch(d, p_pj[k], x, y, r):
+            return True
+    for a in range(p_in_ptr[d], p_in_ptr[d + 1]):
+        if _touch(p_pi[p_in_idx[a]], d, x, y, r):
+            return True
+    if walls:
+        for k in range(wc_ptr[d], wc_ptr[d + 1]):
+            if wc_fx[k] != 0.0 or wc_fy[k] != 0.0:
+                return True
+    return False
+
+
 @njit(cache=True, parallel=True)
 def in_contact(
     x, y, r, p_pi, p_pj, p_ptr, p_in_ptr, p_in_idx, b_state, adj_ptr, adj, wc_ptr, wc_fx, wc_fy,
     walls, nchunk, out,
 ):  # fmt: skip
-    """``out[d]`` (n,) uint8 = 1 when ``contact_counts(walls)[d] > 0``, else 0: disc d has an
-    intact bond, a touching pair (the same touch test) or, with ``walls``, a wall contact that
-    carries a force. Per disc over its bond adjacency, its pairs (``p_ptr``: as first disc,
-    ``p_in_ptr``/``p_in_idx``: as second) and its wall contacts (``wc_ptr``), stopping at the
-    first contact found; chunks of discs in parallel."""
+    """``out[d]`` (n,) uint8 = 1 when ``contact_counts(walls)[d] > 0``, else 0
+    (:func:`_has_contact`, the same touch test); chunks of discs in parallel."""
     n = x.shape[0]
     for c in prange(nchunk):
         for d in range(c * n // nchunk, (c + 1) * n // nchunk):
-            hit = False
-            for a in range(adj_ptr[d], adj_ptr[d + 1]):
-                b = adj[a]
-                if b_state[b if b >= 0 else -1 - b] == 3:
-                    hit = True
-                    break
-            if not hit:
-                for k in range(p_ptr[d], p_ptr[d + 1]):
-                    if _touch(d, p_pj[k], x, y, r):
-                        hit = True
-                        break
-            if not hit:
-                for a in range(p_in_ptr[d], p_in_ptr[d + 1]):
-                    k = p_in_idx[a]
-                    if _touch(p_pi[k], d, x, y, r):
-                        hit = True
-                        break
-            if not hit and walls:
-                for k in range(wc_ptr[d], wc_ptr[d + 1]):
-                    if wc_fx[k] != 0.0 or wc_fy[k] != 0.0:
-                        hit = True
-                        break
+            hit = _has_contact(d, x, y, r, p_pi, p_pj, p_ptr, p_in_ptr, p_in_idx, b_state,
+                               adj_ptr, adj, wc_ptr, wc_fx, wc_fy, walls)  # fmt: skip
             out[d] = 1 if hit else 0
 
 
