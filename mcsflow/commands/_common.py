@@ -1,4 +1,4 @@
-"""Shared CLI plumbing: one-line errors with exit code 2, JSON output, not-built stubs."""
+"""Shared CLI plumbing: one-line errors with exit code 2, JSON output, shared options."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from typing import Any, ParamSpec, TypeVar
 
 import typer
 
-from mcsflow.errors import McsflowError, NotBuiltError
+from mcsflow.errors import McsflowError
 
 P = ParamSpec("P")
 R = TypeVar("R")
@@ -56,18 +56,3 @@ def print_json(obj: Any) -> None:
     """Print one JSON object on one line of stdout (machine-readable last line)."""
     sys.stdout.write(json.dumps(obj, sort_keys=False) + "\n")
     sys.stdout.flush()
-
-
-def register_not_built(app: typer.Typer, name: str, summary: str, issue: str) -> None:
-    """Register a placeholder command that says in one line it is not built yet (exit 2)."""
-
-    @app.command(
-        name,
-        help=f"{summary} [not built yet: {issue}]",
-        short_help=f"{summary.rstrip('.')} (not built yet).",
-        context_settings={"ignore_unknown_options": True, "allow_extra_args": True},
-        add_help_option=False,
-    )
-    @cli_errors
-    def _stub(ctx: typer.Context) -> None:
-        raise NotBuiltError(f"mcsflow {name}: not built yet ({issue})")

@@ -1,27 +1,10 @@
-"""A command that is not built yet says so in one line and exits 2 (never pretends to work)."""
+"""Every command of the CLI is built, and the Dask commands reject bad input in one line."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import typer
 from typer.testing import CliRunner
-
-from mcsflow.commands._common import register_not_built
-
-
-def test_not_built_command_says_so() -> None:
-    app = typer.Typer()
-
-    @app.callback()
-    def _root() -> None:
-        """Test app."""
-
-    register_not_built(app, "frobnicate", "Frobnicate a store.", "issue 99")
-    r = CliRunner().invoke(app, ["frobnicate", "x.zarr", "--fast"])
-    assert r.exit_code == 2
-    assert r.stderr == "error: mcsflow frobnicate: not built yet (issue 99)\n"
-    assert r.stdout == ""
 
 
 def test_no_command_of_the_cli_is_a_stub() -> None:
