@@ -381,6 +381,7 @@ def prepare(
     shorter than the AE window rule needs; nothing is written.
     """
     from mcsflow.specimen.build import build_simulation, build_specimen, load_specimen
+    from mcsflow.specimen.perturb import perturb_specimen
 
     with numba_threads(study.engine.threads):
         if specimen is not None:
@@ -389,6 +390,10 @@ def prepare(
         else:
             log(f"generating the specimen (scale {study.geometry.scale:g}, seed {seed})")
             spec = build_specimen(study, seed=seed)
+        info = study.study
+        moved = perturb_specimen(spec, seed, info.perturbation, info.perturbation_size)
+        if moved is not None:
+            log(f"path {moved.path}: disc {moved.disc} moved by ({moved.dx:.3g}, {moved.dy:.3g}) m")
         sim = build_simulation(spec, study)
         set_timestep(study.engine, sim)
     table = table_from_config(study.materials, study.base_dir)

@@ -1,8 +1,12 @@
 """Seed ensembles on Dask: K realisations of one study, each a complete, analysed run store.
 
 Member ``seed`` lives in ``DIR/seed-<seed>.zarr`` with its record ``DIR/seed-<seed>.zarr.json``
-(see :mod:`mcsflow.calibrate.member`). Members already finished are read back, not rerun; the
-others go to the Dask workers as one task each, retried ``retries`` times on an exception (the
+(see :mod:`mcsflow.calibrate.member`). With ``paths`` P > 1 every seed is run on P loading
+paths (``study.perturbation`` p0 … p0 + P − 1, p0 the study's own; see
+:mod:`mcsflow.specimen.perturb`): path p ≥ 1 of a seed lives in
+``DIR/seed-<seed>-path-<p>.zarr``, and the summary also gives the spread between the paths of
+one specimen (``path_spread``). Members already finished are read back, not rerun; the others
+go to the Dask workers as one task each, retried ``retries`` times on an exception (the
 scheduler's ``allowed-failures`` covers a worker that dies). A member that still fails is kept
 in the dataset with status ``failed`` (code 1) and its error (attr ``errors``); the statistics
 use the members that finished.
@@ -27,7 +31,7 @@ import xarray as xr
 
 from mcsflow.analysis.run_analysis import json_clean
 from mcsflow.calibrate.member import read_record, run_member
-from mcsflow.calibrate.stats import describe
+from mcsflow.calibrate.stats import describe, pooled_within
 from mcsflow.config.study import Study
 
 MemberFn = Callable[..., dict[str, Any]]
@@ -71,7 +75,8 @@ class EnsembleResult:
             head += f" ({s['reused']} read back from an earlier run)"
         out = [head]
         for f in s["failed"]:
-            out.append(f"  seed {f['seed']} failed: {f['error']}")
+            where = f" path {f['path']}" if f.get("path") else ""
+            out.append(f"  seed {f['seed']}{where} failed: {f['error']}")
         scale = {"Pa": 1e-6, "1": 1.0, "s": 1.0}
         unit = {"peak_stress": "MPa", "modulus": "MPa", "peak_strain": "1"}
         out.append(f"  {'quantity':<15}{'mean':>12}{'std':>12}{'95 % interval of the mean':>30}")
@@ -88,12 +93,37 @@ class EnsembleResult:
                 f"  {label:<15}{fmt(d['mean']):>12}{fmt(d['std']):>12}"
                 f"{'[' + fmt(lo) + ', ' + fmt(hi) + ']':>30}"
             )
+        spread = s.get("path_spread")
+        if spread:
+            n = max(d["groups"] for d in spread.values())
+            out.append(f"  spread between the loading paths of one specimen ({n} specimens):")
+            for name, d in spread.items():
+                k = scale[VARIABLES[name][0]]
+                std = "-" if d["std"] is None else f"{d['std'] * k:.4g}"
+                out.append(
+                    f"  {name + ' [' + unit.get(name, VARIABLES[name][0]) + ']':<15}{std:>24}"
+                )
         return out
 
 
-def member_store(out: Path, seed: int) -> Path:
-    """The run store of member ``seed`` in ensemble folder ``out``."""
-    return out / f"seed-{int(seed)}.zarr"
+def member_store(out: Path, seed: int, path: int = 0) -> Path:
+    """The run store of member ``seed`` (loading path ``path``) in ensemble folder ``out``."""
+    tail = f"-path-{int(path)}" if path else ""
+    return out / f"seed-{int(seed)}{tail}.zarr"
+
+
+def members_for(study: Study, seeds: Sequence[int], paths: int = 1) -> list[tuple[int, int]]:
+    """The (seed, path) of every member: each seed on paths p0 … p0 + paths − 1, where p0 is
+    the study's ``study.perturbation`` (0: the specimen as built)."""
+    p0 = int(study.study.perturbation)
+    return [(int(s), p0 + k) for s in seeds for k in range(int(paths))]
+
+
+def path_study(study: Study, path: int) -> Study:
+    """``study`` on loading path ``path`` (``study.perturbation``)."""
+    if path == study.study.perturbation:
+        return study
+    return study.with_overrides(**{"study.perturbation": int(path)})
 
 
 def seeds_for(study: Study, k: int, first: int | None = None) -> list[int]:
@@ -108,47 +138,61 @@ def run_ensemble(
     out: Path,
     client: Any,
     *,
+    paths: int = 1,
     threads: int = 1,
     retries: int = 2,
     member_fn: MemberFn = run_member,
     log: Log = lambda s: None,
     figure: bool = True,
 ) -> EnsembleResult:
-    """Run the members of ``seeds`` on ``client`` (a ``distributed.Client``) into ``out``."""
+    """Run the members of ``seeds`` (each on ``paths`` loading paths, :func:`members_for`) on
+    ``client`` (a ``distributed.Client``) into ``out``."""
     from dask.distributed import as_completed
 
     out.mkdir(parents=True, exist_ok=True)
-    records: dict[int, dict[str, Any]] = {}
+    members = members_for(study, seeds, paths)
+    records: dict[tuple[int, int], dict[str, Any]] = {}
     futures = {}
-    for seed in seeds:
-        store = member_store(out, seed)
-        done = read_record(store, study, seed)
+    for seed, path in members:
+        store = member_store(out, seed, path)
+        member = path_study(study, path)
+        done = read_record(store, member, seed)
         if done is not None:
-            records[seed] = done | {"reused": True}
+            records[seed, path] = done | {"reused": True}
             continue
         fut = client.submit(
-            member_fn, study, int(seed), str(store), threads, pure=False, retries=retries
+            member_fn, member, int(seed), str(store), threads, pure=False, retries=retries
         )
-        futures[fut] = seed
+        futures[fut] = (seed, path)
+
+    def name(seed: int, path: int) -> str:
+        return f"seed {seed} path {path}" if paths > 1 else f"seed {seed}"
+
     if records:
-        log(f"{len(records)} finished member(s) read back: seeds {sorted(records)}")
+        done_names = ", ".join(name(*m) for m in sorted(records))
+        log(f"{len(records)} finished member(s) read back: {done_names}")
     if futures:
         log(f"running {len(futures)} member(s) on Dask ({threads} numba thread(s) each)")
     for fut in as_completed(list(futures)) if futures else ():
-        seed = futures[fut]
+        seed, path = futures[fut]
         try:
             rec = fut.result()
-            records[seed] = dict(rec)
+            records[seed, path] = dict(rec) | {"path": int(path)}
             log(
-                f"seed {seed}: sigma_p {rec['peak_stress'] / 1e6:.3f} MPa, "
+                f"{name(seed, path)}: sigma_p {rec['peak_stress'] / 1e6:.3f} MPa, "
                 f"E50 {rec['modulus'] / 1e9:.3f} GPa, eps_p {rec['peak_strain'] * 1e3:.3f} "
                 f"per mille ({rec['wall_time']:.0f} s)"
             )
         except Exception as err:
             msg = f"{type(err).__name__}: {err}".splitlines()[0][:300]
-            records[seed] = {"seed": int(seed), "status": "failed", "error": msg}
-            log(f"seed {seed}: failed after {retries} retries: {msg}")
-    ordered = [records[s] for s in seeds]
+            records[seed, path] = {
+                "seed": int(seed),
+                "path": int(path),
+                "status": "failed",
+                "error": msg,
+            }
+            log(f"{name(seed, path)}: failed after {retries} retries: {msg}")
+    ordered = [records[m] for m in members]
     ds = ensemble_dataset(ordered, study)
     summary = summarise(ds, out)
     summary["reused"] = sum(1 for r in ordered if r.get("reused"))
@@ -189,6 +233,11 @@ def ensemble_dataset(records: list[dict[str, Any]], study: Study) -> xr.Dataset:
         {"units": "Pa", "long_name": "axial stress of the member on the common strain grid"},
     )
     data["seed"] = ("member", np.array([int(r["seed"]) for r in records], dtype=np.int64))
+    data["path"] = (
+        "member",
+        np.array([int(r.get("path", 0)) for r in records], dtype=np.int64),
+        {"long_name": "loading path of the specimen (study.perturbation; 0: as built)"},
+    )
     data["status"] = (
         "member",
         np.array([STATUS.index(r.get("status", "failed")) for r in records], dtype=np.int8),
@@ -213,18 +262,34 @@ def ensemble_dataset(records: list[dict[str, Any]], study: Study) -> xr.Dataset:
         "ok": len(ok),
         "std_definition": "sample standard deviation (ddof = 1) over the finished members",
         "ci95_definition": "Student-t 95 % confidence interval of the ensemble mean",
-        # JSON text: {seed: one-line error} of the members that failed
+        # JSON text: {member key: one-line error} of the members that failed
         "errors": json.dumps(
-            {str(r["seed"]): str(r.get("error", "")) for r in records if r.get("status") != "ok"}
+            {
+                _key(r["seed"], r.get("path", 0)): str(r.get("error", ""))
+                for r in records
+                if r.get("status") != "ok"
+            }
         ),
     }
     return ds
 
 
+def _key(seed: int, path: int) -> str:
+    """A member's key in the ``errors`` attribute: the seed, or ``seed/path`` for a path ≥ 1."""
+    return f"{int(seed)}/{int(path)}" if path else str(int(seed))
+
+
 def summarise(ds: xr.Dataset, out: Path | None = None) -> dict[str, Any]:
-    """JSON-ready summary: member counts, failures, and mean/std/ci95 of every quantity."""
+    """JSON-ready summary: member counts, failures, and mean/std/ci95 of every quantity; with
+    several loading paths of one seed also ``path_spread``, the pooled standard deviation
+    between the paths of one specimen (:func:`~mcsflow.calibrate.stats.pooled_within`).
+
+    The std and ci95 treat every member as independent; paths of one seed share their
+    specimen, so with paths the ci95 of the mean is too narrow by up to the ratio of the two
+    spreads."""
     ok = ds["status"].values == STATUS.index("ok")
     errors = json.loads(ds.attrs.get("errors", "{}"))
+    path = ds["path"].values if "path" in ds else np.zeros(ds.sizes["member"], np.int64)
     summary: dict[str, Any] = {
         "out": str(out) if out is not None else None,
         "scale": float(ds.attrs.get("scale", math.nan)),
@@ -232,14 +297,18 @@ def summarise(ds: xr.Dataset, out: Path | None = None) -> dict[str, Any]:
         "ok": int(ok.sum()),
         "reused": 0,
         "seeds": [int(s) for s in ds["seed"].values],
+        "paths": [int(p) for p in path],
         "failed": [
-            {"seed": int(s), "error": errors.get(str(int(s)), "")}
-            for s, good in zip(ds["seed"].values, ok, strict=True)
+            {"seed": int(s), "path": int(p), "error": errors.get(_key(s, p), "")}
+            for s, p, good in zip(ds["seed"].values, path, ok, strict=True)
             if not good
         ],
     }
     for name in VARIABLES:
         summary[name] = describe(ds[name].values[ok])
+    if len(set(path.tolist())) > 1:
+        seeds = ds["seed"].values[ok]
+        summary["path_spread"] = {k: pooled_within(ds[k].values[ok], seeds) for k in HEADLINE}
     return json_clean(summary)
 
 

@@ -1,4 +1,4 @@
-"""One ensemble member: a complete, analysed run store of one specimen seed.
+"""One ensemble member: a complete, analysed run store of one specimen seed (and loading path).
 
 :func:`run_member` is the task a Dask worker runs. It is idempotent: a member whose store is
 complete and whose record (``<store>.json``) exists is read back, not run again; a store left
@@ -154,8 +154,9 @@ def _analyse(store: Path, threads: int = 1) -> dict[str, Any]:
 def run_member(study: Study, seed: int, store: str | Path, threads: int = 1) -> dict[str, Any]:
     """Run (or finish, or read back) the member of ``seed``; returns its record.
 
-    ``study`` is the ensemble's study; the member is that study with ``study.seed = seed`` and
-    ``engine.threads = threads``. Errors propagate (the ensemble retries and reports them).
+    ``study`` is the ensemble's study on the member's loading path (``study.perturbation``);
+    the member is that study with ``study.seed = seed`` and ``engine.threads = threads``.
+    Errors propagate (the ensemble retries and reports them).
     """
     store = Path(store)
     done = read_record(store, study, seed)
@@ -168,7 +169,8 @@ def run_member(study: Study, seed: int, store: str | Path, threads: int = 1) -> 
     study = study.with_overrides(**{"study.seed": int(seed), "engine.threads": int(threads)})
     store.parent.mkdir(parents=True, exist_ok=True)
     how = _simulate(study, store, threads)
-    record: dict[str, Any] = {"seed": int(seed), "store": str(store), "status": "ok"}
+    record: dict[str, Any] = {"seed": int(seed), "path": int(study.study.perturbation)}
+    record |= {"store": str(store), "status": "ok"}
     record |= _analyse(store, threads)
     record["wall_time"] = time.perf_counter() - t0
     record["how"] = how

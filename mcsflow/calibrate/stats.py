@@ -27,3 +27,30 @@ def describe(values: np.ndarray) -> dict[str, Any]:
     std = float(v.std(ddof=1))
     half = float(stats.t.ppf(0.975, n - 1)) * std / math.sqrt(n)
     return {"mean": mean, "std": std, "ci95": [mean - half, mean + half], "n": n}
+
+
+def pooled_within(values: np.ndarray, groups: np.ndarray) -> dict[str, Any]:
+    """``{"std", "groups", "dof"}``: the pooled standard deviation within groups.
+
+    std = sqrt(sum over groups of sum (v - group mean)² / sum over groups of (n_g - 1)), over
+    the finite values, from the groups with at least two of them (``groups``: one label per
+    value). It is the spread that remains when the group is fixed, e.g. between the loading
+    paths of one specimen. NaN (and 0 groups) when no group has two finite values.
+    """
+    v = np.asarray(values, dtype=np.float64)
+    g = np.asarray(groups)
+    ok = np.isfinite(v)
+    v, g = v[ok], g[ok]
+    ss = 0.0
+    dof = 0
+    used = 0
+    for label in np.unique(g):
+        x = v[g == label]
+        if x.size < 2:
+            continue
+        ss += float(np.sum((x - x.mean()) ** 2))
+        dof += int(x.size) - 1
+        used += 1
+    if dof == 0:
+        return {"std": math.nan, "groups": 0, "dof": 0}
+    return {"std": math.sqrt(ss / dof), "groups": used, "dof": dof}

@@ -23,11 +23,21 @@ HEADLINE = ("peak_stress", "modulus", "peak_strain")
 def register(app: typer.Typer) -> None:
     """Add the `ensemble` command to the CLI."""
 
-    @app.command("ensemble", help="Run K specimen seeds of a study on Dask and summarise them.")
+    @app.command(
+        "ensemble",
+        help="Run K specimen seeds of a study (each on P loading paths) on Dask; summarise them.",
+    )
     @cli_errors
     def ensemble(
         config: Path = typer.Argument(..., help="study file (TOML)"),
-        seeds: int = typer.Option(..., "--seeds", min=1, help="number of members K"),
+        seeds: int = typer.Option(..., "--seeds", min=1, help="number of specimen seeds K"),
+        paths: int = typer.Option(
+            1,
+            "--paths",
+            min=1,
+            help="loading paths P of every specimen (study.perturbation, from the study's own "
+            "on): K x P members, and the spread between the paths of one specimen",
+        ),
         out: Path = typer.Option(..., "--out", help="ensemble folder (one run store per member)"),
         scale: float | None = typer.Option(None, "--scale", help="override geometry.scale"),
         first_seed: int | None = FIRST_SEED,
@@ -37,21 +47,33 @@ def register(app: typer.Typer) -> None:
         retries: int = RETRIES,
         as_json: bool = typer.Option(False, "--json", help="last line: the summary as JSON"),
     ) -> None:
-        """Run K realisations (specimen seed varied) into OUT and print their statistics."""
+        """Run K realisations (specimen seed varied; with --paths, P loading paths of each)
+        into OUT and print their statistics."""
         from mcsflow.calibrate.cluster import ClusterSpec, dask_client
-        from mcsflow.calibrate.ensemble import member_store, run_ensemble, seeds_for
+        from mcsflow.calibrate.ensemble import (
+            member_store,
+            members_for,
+            path_study,
+            run_ensemble,
+            seeds_for,
+        )
         from mcsflow.calibrate.member import read_record
         from mcsflow.config import load_study
 
         study = load_study(config).with_overrides(**{"geometry.scale": scale})
         spec = ClusterSpec(workers=workers, scheduler=scheduler, threads=threads, retries=retries)
         members = seeds_for(study, seeds, first_seed)
+        runs = members_for(study, members, paths)
 
         def log(msg: str) -> None:
             if not as_json:
                 typer.echo(msg, err=True)
 
-        pending = [s for s in members if read_record(member_store(out, s), study, s) is None]
+        pending = [
+            (s, p)
+            for s, p in runs
+            if read_record(member_store(out, s, p), path_study(study, p), s) is None
+        ]
         # nothing to run (a rerun of a finished ensemble): no cluster is started
         cluster = dask_client(spec) if pending else contextlib.nullcontext(None)
         with cluster as client:
@@ -60,6 +82,7 @@ def register(app: typer.Typer) -> None:
                 members,
                 out,
                 client,
+                paths=paths,
                 threads=spec.member_threads(),
                 retries=retries,
                 log=log,

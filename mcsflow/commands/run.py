@@ -26,6 +26,11 @@ def register(app: typer.Typer) -> None:
         ),
         scale: float | None = typer.Option(None, "--scale", help="override geometry.scale"),
         seed: int | None = typer.Option(None, "--seed", help="override study.seed"),
+        perturbation: int | None = typer.Option(
+            None,
+            "--perturbation",
+            help="override study.perturbation: loading path K of the specimen (0: as built)",
+        ),
         threads: int | None = typer.Option(None, "--threads", help="override engine.threads"),
         resume: bool = typer.Option(False, "--resume", help="continue from the last checkpoint"),
         overwrite: bool = typer.Option(False, "--overwrite", help="replace an existing store"),
@@ -55,7 +60,12 @@ def register(app: typer.Typer) -> None:
             else:
                 study = load_study(config)
                 study = study.with_overrides(
-                    **{"geometry.scale": scale, "study.seed": seed, "engine.threads": threads}
+                    **{
+                        "geometry.scale": scale,
+                        "study.seed": seed,
+                        "study.perturbation": perturbation,
+                        "engine.threads": threads,
+                    }
                 )
                 job = start_run(study, out, specimen=specimen, overwrite=overwrite, log=log)
         except KeyboardInterrupt:

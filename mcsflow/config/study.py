@@ -26,6 +26,21 @@ class StudyInfo(Section):
 
     name: str = Field("unnamed study", description="human-readable study name")
     seed: int = Field(12345, ge=0, description="seed of every random draw (numpy Generator) [1]")
+    perturbation: int = Field(
+        0,
+        ge=0,
+        description=(
+            "loading path of the specimen: 0 runs it as built; k >= 1 first moves one sand disc, "
+            "drawn with the seed and k, by perturbation_size in a drawn direction (another draw "
+            "of the same specimen's failure, mcsflow.specimen.perturb) [1]"
+        ),
+    )
+    perturbation_size: float = Field(
+        1e-15,
+        gt=0.0,
+        le=1e-9,
+        description="how far a path k >= 1 moves its disc, at most 1 nm (below any overlap) [m]",
+    )
 
 
 class Study(Section):
