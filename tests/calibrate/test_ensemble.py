@@ -116,7 +116,8 @@ def test_failing_member_is_retried_then_reported_others_kept(
     assert log.read_text().split() == [str(bad)] * 3  # first attempt + 2 retries
     s = res.summary
     assert s["members"] == SEEDS + 1 and s["ok"] == SEEDS
-    assert s["failed"] == [{"seed": bad, "error": f"RuntimeError: injected failure of seed {bad}"}]
+    err = f"RuntimeError: injected failure of seed {bad}"
+    assert s["failed"] == [{"seed": bad, "path": 0, "error": err}]
     ds = open_ensemble(out / "ensemble.zarr")
     assert list(ds["status"].values) == [0] * SEEDS + [1]
     assert ds["status"].attrs["flag_meanings"] == "ok failed"
