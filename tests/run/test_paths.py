@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mcsflow.io import open_group, run_config
+from mcsflow.io import open_group, run_config, validate_store
 from mcsflow.io.readers import root_attrs
 from tests.run.conftest import Reference, run_cli
 
@@ -51,6 +51,7 @@ def test_one_sand_disc_starts_moved_and_the_store_says_which(
     assert "perturbation" not in a.attrs
     assert run_config(path_one)["study"]["perturbation"] == 1
     assert root_attrs(path_one)["complete"] is True
+    assert validate_store(path_one) == []  # the move's attrs are in the specimen registry
     assert run_config(short_reference.store)["study"]["perturbation"] == 0
 
 
