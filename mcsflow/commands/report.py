@@ -93,6 +93,10 @@ def _run_info(store: Path, history) -> dict[str, str]:  # type: ignore[no-untype
         sc = float(geometry["scale"])
         info["scale"] = f"{sc:g} ({w * sc * 1e3:g} mm × {h * sc * 1e3:g} mm)"
     info["seed"] = str(attrs.get("seed", "?"))
+    path = int(study.get("perturbation", 0) or 0)
+    if path:
+        size = float(study.get("perturbation_size", 0.0))
+        info["loading path"] = f"{path} (one bonded sand disc moved {size:g} m before the run)"
     if history.sizes.get("sample", 0):
         info["steps"] = str(int(history["step"].values[-1]))
     info["written by"] = (

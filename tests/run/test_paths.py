@@ -76,3 +76,12 @@ def test_a_bad_perturbation_is_one_line(short_reference: Reference, tmp_path: Pa
     assert len(proc.stderr.strip().splitlines()) == 1
     assert "study.perturbation" in proc.stderr and "greater than or equal to 0" in proc.stderr
     assert not out.exists()
+
+
+def test_the_report_heads_with_the_path(path_one: Path, short_reference: Reference) -> None:
+    from mcsflow.commands.report import _run_info
+
+    info = _run_info(path_one, open_group(path_one, "history"))
+    assert info["loading path"] == "1 (one bonded sand disc moved 1e-15 m before the run)"
+    ref = _run_info(short_reference.store, open_group(short_reference.store, "history"))
+    assert "loading path" not in ref
