@@ -1,7 +1,7 @@
 """Loading paths of one specimen: path k > 0 moves one sand disc by a tiny offset before the run.
 
 The near-peak failure of a large specimen is path-unstable: a run continued with one disc moved
-by 10⁻¹⁵ m peaks up to about 10 % away from the unperturbed run at the paper's size, and by
+by 10⁻¹⁵ m peaks 2–11 % away from the unperturbed run at the paper's size, and by
 0.6–2.9 % at scale 0.3 (``docs/timestep.md``). A result of one run is therefore one draw of its
 specimen's failure. ``study.perturbation = k`` (k ≥ 1) selects another draw of the same
 specimen: before the simulation is built, one bonded sand disc (a sand disc with at least one
