@@ -100,9 +100,8 @@ class EnsembleResult:
             for name, d in spread.items():
                 k = scale[VARIABLES[name][0]]
                 std = "-" if d["std"] is None else f"{d['std'] * k:.4g}"
-                out.append(
-                    f"  {name + ' [' + unit.get(name, VARIABLES[name][0]) + ']':<15}{std:>24}"
-                )
+                label = f"{name} [{unit.get(name, VARIABLES[name][0])}]"
+                out.append(f"  {label:<15}{std:>24}")
         return out
 
 
