@@ -284,8 +284,7 @@ def summarise(ds: xr.Dataset, out: Path | None = None) -> dict[str, Any]:
     between the paths of one specimen (:func:`~mcsflow.calibrate.stats.pooled_within`).
 
     The std and ci95 treat every member as independent; paths of one seed share their
-    specimen, so with paths the ci95 of the mean is too narrow by up to the ratio of the two
-    spreads."""
+    specimen, so with paths the ci95 of the mean is too narrow."""
     ok = ds["status"].values == STATUS.index("ok")
     errors = json.loads(ds.attrs.get("errors", "{}"))
     path = ds["path"].values if "path" in ds else np.zeros(ds.sizes["member"], np.int64)
