@@ -131,6 +131,20 @@ def seeds_for(study: Study, k: int, first: int | None = None) -> list[int]:
     return [int(base) + i for i in range(k)]
 
 
+def finished_members(
+    study: Study, seeds: Sequence[int], out: Path, paths: int = 1
+) -> dict[tuple[int, int], dict[str, Any]]:
+    """The members of ``seeds`` × ``paths`` (:func:`members_for`) whose run store in ``out``
+    holds a finished record of this study, seed and path (``member.read_record``), keyed by
+    (seed, path). A rerun of an ensemble reads these back instead of running them."""
+    found: dict[tuple[int, int], dict[str, Any]] = {}
+    for seed, path in members_for(study, seeds, paths):
+        rec = read_record(member_store(out, seed, path), path_study(study, path), seed)
+        if rec is not None:
+            found[seed, path] = rec
+    return found
+
+
 def run_ensemble(
     study: Study,
     seeds: Sequence[int],
@@ -143,24 +157,31 @@ def run_ensemble(
     member_fn: MemberFn = run_member,
     log: Log = lambda s: None,
     figure: bool = True,
+    finished: dict[tuple[int, int], dict[str, Any]] | None = None,
 ) -> EnsembleResult:
     """Run the members of ``seeds`` (each on ``paths`` loading paths, :func:`members_for`) on
-    ``client`` (a ``distributed.Client``) into ``out``."""
+    ``client`` (a ``distributed.Client``) into ``out``.
+
+    ``finished`` is what :func:`finished_members` returned for the same arguments, when the
+    caller has read it already (to decide whether a cluster is needed); by default it is read
+    here. ``client`` may be None when every member is finished."""
     from dask.distributed import as_completed
 
     out.mkdir(parents=True, exist_ok=True)
     members = members_for(study, seeds, paths)
-    records: dict[tuple[int, int], dict[str, Any]] = {}
+    if finished is None:
+        finished = finished_members(study, seeds, out, paths)
+    records = {m: rec | {"reused": True} for m, rec in finished.items()}
     futures = {}
     for seed, path in members:
-        store = member_store(out, seed, path)
-        member = path_study(study, path)
-        done = read_record(store, member, seed)
-        if done is not None:
-            records[seed, path] = done | {"reused": True}
+        if (seed, path) in records:
             continue
+        if client is None:
+            raise ValueError(f"no Dask client, and member seed {seed} path {path} is not finished")
+        store = str(member_store(out, seed, path))
+        member = path_study(study, path)
         fut = client.submit(
-            member_fn, member, int(seed), str(store), threads, pure=False, retries=retries
+            member_fn, member, int(seed), store, threads, pure=False, retries=retries
         )
         futures[fut] = (seed, path)
 

@@ -50,31 +50,20 @@ def register(app: typer.Typer) -> None:
         """Run K realisations (specimen seed varied; with --paths, P loading paths of each)
         into OUT and print their statistics."""
         from mcsflow.calibrate.cluster import ClusterSpec, dask_client
-        from mcsflow.calibrate.ensemble import (
-            member_store,
-            members_for,
-            path_study,
-            run_ensemble,
-            seeds_for,
-        )
-        from mcsflow.calibrate.member import read_record
+        from mcsflow.calibrate.ensemble import finished_members, run_ensemble, seeds_for
         from mcsflow.config import load_study
 
         study = load_study(config).with_overrides(**{"geometry.scale": scale})
         spec = ClusterSpec(workers=workers, scheduler=scheduler, threads=threads, retries=retries)
         members = seeds_for(study, seeds, first_seed)
-        runs = members_for(study, members, paths)
+        finished = finished_members(study, members, out, paths)
 
         def log(msg: str) -> None:
             if not as_json:
                 typer.echo(msg, err=True)
 
-        pending = [
-            (s, p)
-            for s, p in runs
-            if read_record(member_store(out, s, p), path_study(study, p), s) is None
-        ]
         # nothing to run (a rerun of a finished ensemble): no cluster is started
+        pending = len(finished) < seeds * paths
         cluster = dask_client(spec) if pending else contextlib.nullcontext(None)
         with cluster as client:
             res = run_ensemble(
@@ -86,6 +75,7 @@ def register(app: typer.Typer) -> None:
                 threads=spec.member_threads(),
                 retries=retries,
                 log=log,
+                finished=finished,
             )
         s = res.summary
         if as_json:

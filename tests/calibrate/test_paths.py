@@ -142,3 +142,42 @@ def test_cli_passes_paths_and_prints_the_spread(
     assert line["members"] == 6 and line["path_spread"]["peak_stress"]["groups"] == 2
     r = CliRunner().invoke(app, [*args[:-3], "0", "--out", str(tmp_path / "f")])
     assert r.exit_code == 2 and "--paths" in r.stderr
+
+
+def test_finished_members_are_read_once_and_not_rerun(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from dask.distributed import Client
+
+    import mcsflow.calibrate.ensemble as ens
+
+    study = load_study(STUDY).with_overrides(**{"geometry.scale": 0.1})
+    out = tmp_path / "ens"
+    reads: list[tuple[str, int, int]] = []
+
+    def fake_read(store: Path, member: Any, seed: int) -> dict[str, Any] | None:
+        """Path 0 of every seed is finished; the study asked about is that path's."""
+        path = int(member.study.perturbation)
+        assert store == member_store(out, seed, path)
+        reads.append((store.name, seed, path))
+        return _record(seed, 0) if path == 0 else None
+
+    monkeypatch.setattr(ens, "read_record", fake_read)
+    finished = ens.finished_members(study, SEEDS, out, 2)
+    assert sorted(finished) == [(s, 0) for s in SEEDS] and len(reads) == 6
+    assert finished[SEEDS[1], 0]["peak_stress"] == _record(SEEDS[1], 0)["peak_stress"]
+    with Client(processes=False, n_workers=1, threads_per_worker=2, dashboard_address=None) as c:
+        res = run_ensemble(
+            study, SEEDS, out, c, paths=2, member_fn=synthetic_member, figure=False,
+            finished=finished,
+        )  # fmt: skip
+    assert len(reads) == 6  # given ``finished``, run_ensemble reads no record again
+    s = res.summary
+    assert s["members"] == s["ok"] == 6 and s["reused"] == 3
+    assert res.dataset["path"].values.tolist() == [0, 1] * 3
+    # without a client, finished members are enough; a pending one is a one-line error
+    done = {m: _record(*m) for m in members_for(study, SEEDS, 2)}
+    res = run_ensemble(study, SEEDS, out, None, paths=2, figure=False, finished=done)
+    assert res.summary["reused"] == 6
+    with pytest.raises(ValueError, match=f"seed {SEEDS[0]} path 1 is not finished"):
+        run_ensemble(study, SEEDS, out, None, paths=2, figure=False, finished=finished)
