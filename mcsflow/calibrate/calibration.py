@@ -22,7 +22,7 @@ import json
 import math
 import shutil
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -85,7 +85,7 @@ class CalibrationResult:
         """Table-3-style comparison: target, reached mean ± std, 95 % interval, error."""
         r = self.report
         out = [
-            f"calibration: {r['evaluations']} evaluations of {r['seeds']} seeds "
+            f"calibration: {r['evaluations']} evaluations of {r['seeds']} seeds{_paths_text(r)} "
             f"({r['message']}); best: evaluation {r['best_evaluation']} at scale {r['scale']:g}",
             f"  {'target':<12}{'lab':>11}{'reached mean':>14}{'std':>10}"
             f"{'95 % interval':>22}{'error':>9}",
@@ -110,6 +110,12 @@ class CalibrationResult:
         return out
 
 
+def _paths_text(report: dict[str, Any]) -> str:
+    """`` x P loading paths`` for a calibration with paths, else empty."""
+    p = int(report.get("paths", 1))
+    return f" x {p} loading paths" if p > 1 else ""
+
+
 def _params_json(scale: float, factors: dict[str, float], shape: dict[str, float]) -> str:
     return json.dumps(
         {"scale": scale, "factors": factors, "shape": shape}, sort_keys=True, indent=1
@@ -124,6 +130,7 @@ def calibrate_study(
     *,
     scales: Sequence[float],
     seeds: int,
+    paths: int = 1,
     first_seed: int | None = None,
     scalings: Sequence[str] = ("stiffness", "strength"),
     shape: Sequence[ShapeParameter] = (),
@@ -133,7 +140,14 @@ def calibrate_study(
     retries: int = 2,
     log: Log = lambda s: None,
 ) -> CalibrationResult:
-    """Search the scalings (and shape parameters) until the ensemble means meet ``targets``."""
+    """Search the scalings (and shape parameters) until the ensemble means meet ``targets``.
+
+    Each evaluation is an ensemble of ``seeds`` specimens, each on ``paths`` loading paths
+    (``study.perturbation``). With paths, a target's mean is the mean of the specimens' means
+    and its standard error comes from the spread between the specimens
+    (:func:`~mcsflow.calibrate.stats.describe_grouped`)."""
+    if paths < 1:
+        raise ConfigError(f"--paths {paths}: expected at least 1")
     if not targets:
         raise ConfigError("give at least one --target NAME=VALUE")
     if not scales:
@@ -174,7 +188,7 @@ def calibrate_study(
             + "".join(f", {k} = {v:.4g}" for k, v in shp.items())
         )
         res = run_ensemble(
-            s, member_seeds, folder, client, threads=threads, retries=retries, log=log
+            s, member_seeds, folder, client, paths=paths, threads=threads, retries=retries, log=log
         )
         if res.summary["ok"] == 0:
             raise RunError(f"{folder}: every member failed; see {folder / 'ensemble.json'}")
@@ -188,12 +202,7 @@ def calibrate_study(
         (out / "progress.json").write_text(
             json.dumps(json_clean(progress), indent=1) + "\n", encoding="utf-8"
         )
-        nan = math.nan
-        return Observation(
-            mean={k: sm[k]["mean"] if sm[k]["mean"] is not None else nan for k in targets},
-            std={k: sm[k]["std"] if sm[k]["std"] is not None else nan for k in targets},
-            n=int(sm["ok"]),
-        )
+        return observation(sm, targets)
 
     result = search(cfg, evaluate, log)
     best = result.best
@@ -203,7 +212,7 @@ def calibrate_study(
     seconds = time.perf_counter() - t0
     report = _report(
         study, calibrated, targets, result, ensembles, scales, member_seeds, factors, shp, seconds
-    )
+    ) | {"paths": int(paths)}
     (out / "calibration.json").write_text(
         json.dumps(json_clean(report), indent=1) + "\n", encoding="utf-8"
     )
@@ -211,6 +220,26 @@ def calibrate_study(
     header = _header(report, study)
     write_study(calibrated, out / "calibrated.toml", header)
     return CalibrationResult(out, result, ensembles[best.index], calibrated, json_clean(report))
+
+
+def observation(summary: dict[str, Any], targets: Iterable[str]) -> Observation:
+    """What the search sees of one evaluation's ensemble summary: the mean of every target and
+    the spread and count its standard error is built from. For independent members these are
+    the members' std and count; for members grouped by specimen (loading paths) the std of the
+    specimens' means and the number of specimens, since the paths of one specimen are not
+    independent draws."""
+    nan = math.nan
+    mean, std = {}, {}
+    n = int(summary["ok"])
+    for k in targets:
+        d = summary[k]
+        sd = d["std"]
+        if "specimens" in d:
+            sd = d["specimen_std"]
+            n = min(n, int(d["specimens"]))
+        mean[k] = d["mean"] if d["mean"] is not None else nan
+        std[k] = sd if sd is not None else nan
+    return Observation(mean=mean, std=std, n=n)
 
 
 def micro_parameters(study: Study) -> dict[str, dict[str, float]]:
@@ -283,7 +312,7 @@ def _report(
 def _header(report: dict[str, Any], study: Study) -> str:
     lines = [
         f"{study.study.name}: calibrated by `mcsflow calibrate`",
-        f"ensemble of {report['seeds']} seeds at scale {report['scale']:g}, "
+        f"ensemble of {report['seeds']} seeds{_paths_text(report)} at scale {report['scale']:g}, "
         f"evaluation {report['best_evaluation']} of {report['evaluations']}:",
     ]
     for k, row in report["comparison"].items():

@@ -31,7 +31,7 @@ import xarray as xr
 
 from mcsflow.analysis.run_analysis import json_clean
 from mcsflow.calibrate.member import read_record, run_member
-from mcsflow.calibrate.stats import describe, pooled_within
+from mcsflow.calibrate.stats import describe, describe_grouped, pooled_within
 from mcsflow.config.study import Study
 
 MemberFn = Callable[..., dict[str, Any]]
@@ -80,6 +80,9 @@ class EnsembleResult:
         scale = {"Pa": 1e-6, "1": 1.0, "s": 1.0}
         unit = {"peak_stress": "MPa", "modulus": "MPa", "peak_strain": "1"}
         out.append(f"  {'quantity':<15}{'mean':>12}{'std':>12}{'95 % interval of the mean':>30}")
+        if s.get("path_spread"):
+            k = s["peak_stress"].get("specimens", 0)
+            out.append(f"  (mean and interval from the means of the {k} specimens' paths)")
         for name, (u, _) in VARIABLES.items():
             d = s[name]
             k = scale[u]
@@ -300,12 +303,15 @@ def _key(seed: int, path: int) -> str:
 
 
 def summarise(ds: xr.Dataset, out: Path | None = None) -> dict[str, Any]:
-    """JSON-ready summary: member counts, failures, and mean/std/ci95 of every quantity; with
-    several loading paths of one seed also ``path_spread``, the pooled standard deviation
-    between the paths of one specimen (:func:`~mcsflow.calibrate.stats.pooled_within`).
+    """JSON-ready summary: member counts, failures, and mean/std/ci95 of every quantity
+    (:func:`~mcsflow.calibrate.stats.describe`).
 
-    The std and ci95 treat every member as independent; paths of one seed share their
-    specimen, so with paths the ci95 of the mean is too narrow."""
+    With several loading paths of one seed the paths of a seed share their specimen, so they
+    are not independent members: the mean and its ci95 come from the seeds' means, with
+    ``specimens`` and ``specimen_std`` beside them
+    (:func:`~mcsflow.calibrate.stats.describe_grouped`), and ``path_spread`` gives the pooled
+    standard deviation between the paths of one specimen
+    (:func:`~mcsflow.calibrate.stats.pooled_within`)."""
     ok = ds["status"].values == STATUS.index("ok")
     errors = json.loads(ds.attrs.get("errors", "{}"))
     path = ds["path"].values if "path" in ds else np.zeros(ds.sizes["member"], np.int64)
@@ -323,10 +329,12 @@ def summarise(ds: xr.Dataset, out: Path | None = None) -> dict[str, Any]:
             if not good
         ],
     }
+    seeds = ds["seed"].values[ok]
+    grouped = len(set(path.tolist())) > 1
     for name in VARIABLES:
-        summary[name] = describe(ds[name].values[ok])
-    if len(set(path.tolist())) > 1:
-        seeds = ds["seed"].values[ok]
+        v = ds[name].values[ok]
+        summary[name] = describe_grouped(v, seeds) if grouped else describe(v)
+    if grouped:
         summary["path_spread"] = {k: pooled_within(ds[k].values[ok], seeds) for k in HEADLINE}
     return json_clean(summary)
 

@@ -1,4 +1,5 @@
-"""Ensemble statistics: mean, sample standard deviation and the 95 % interval of the mean."""
+"""Ensemble statistics: mean, sample standard deviation and the 95 % interval of the mean, for
+independent members and for members grouped by specimen (loading paths)."""
 
 from __future__ import annotations
 
@@ -27,6 +28,37 @@ def describe(values: np.ndarray) -> dict[str, Any]:
     std = float(v.std(ddof=1))
     half = float(stats.t.ppf(0.975, n - 1)) * std / math.sqrt(n)
     return {"mean": mean, "std": std, "ci95": [mean - half, mean + half], "n": n}
+
+
+def describe_grouped(values: np.ndarray, groups: np.ndarray) -> dict[str, Any]:
+    """:func:`describe` for members that come in groups sharing one specimen (the loading paths
+    of one seed): ``{"mean", "std", "ci95": [lo, hi], "n", "specimens", "specimen_std"}``.
+
+    The members of one group are not independent draws, so the interval is built from the
+    groups: ``mean`` is the mean of the group means (the member mean when every group has as
+    many finite values), ``specimen_std`` the sample standard deviation of the group means, and
+    ``ci95`` = mean ± t(0.975, K-1) specimen_std / sqrt(K) over the K groups with a finite
+    value. ``std`` and ``n`` stay those of the members (the spread a single run shows). With
+    one group the interval is NaN: one specimen says nothing about the next.
+    """
+    v = np.asarray(values, dtype=np.float64)
+    g = np.asarray(groups)
+    ok = np.isfinite(v)
+    v, g = v[ok], g[ok]
+    members = describe(v)
+    labels = np.unique(g)
+    k = int(labels.size)
+    nan2 = [math.nan, math.nan]
+    if k == 0:
+        return members | {"specimens": 0, "specimen_std": math.nan}
+    means = np.array([v[g == label].mean() for label in labels])
+    mean = float(means.mean())
+    if k == 1:
+        return members | {"mean": mean, "ci95": nan2, "specimens": 1, "specimen_std": math.nan}
+    sd = float(means.std(ddof=1))
+    half = float(stats.t.ppf(0.975, k - 1)) * sd / math.sqrt(k)
+    out = {"mean": mean, "ci95": [mean - half, mean + half], "specimens": k, "specimen_std": sd}
+    return members | out
 
 
 def pooled_within(values: np.ndarray, groups: np.ndarray) -> dict[str, Any]:

@@ -39,7 +39,14 @@ def register(app: typer.Typer) -> None:
         scale: list[float] = typer.Option(
             [], "--scale", help="specimen scale of the evaluations; repeat for a ladder of sizes"
         ),
-        seeds: int = typer.Option(3, "--seeds", min=1, help="members of each evaluation"),
+        seeds: int = typer.Option(3, "--seeds", min=1, help="specimens of each evaluation"),
+        paths: int = typer.Option(
+            1,
+            "--paths",
+            min=1,
+            help="loading paths of every specimen (study.perturbation): seeds x paths members "
+            "an evaluation; the means and their errors come from the specimens' means",
+        ),
         first_seed: int | None = FIRST_SEED,
         tol: float = typer.Option(0.03, "--tol", help="relative tolerance on every target"),
         max_evals: list[int] = typer.Option(
@@ -83,6 +90,7 @@ def register(app: typer.Typer) -> None:
                 client,
                 scales=scales,
                 seeds=seeds,
+                paths=paths,
                 first_seed=first_seed,
                 scalings=scalings,
                 shape=shape,
@@ -94,7 +102,8 @@ def register(app: typer.Typer) -> None:
             )
         r = res.report
         if as_json:
-            keys = ("scale", "seeds", "evaluations", "converged", "message", "factors", "shape")
+            keys = ("scale", "seeds", "paths", "evaluations", "converged", "message")
+            keys += ("factors", "shape")
             line = {"out": str(out), **{k: r[k] for k in keys}, "comparison": r["comparison"]}
             print_json(line)
         else:

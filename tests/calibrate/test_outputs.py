@@ -149,3 +149,42 @@ def test_bad_target_is_one_line_error() -> None:
         calib.parse_target("peak_stres=1")
     with pytest.raises(ConfigError, match="VALUE > 0"):
         calib.parse_target("modulus=-3")
+
+
+def test_calibration_over_paths_sees_the_specimens(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """With --paths each evaluation runs seeds x paths members; the search's standard error
+    is built from the specimens' means and their count, not from every member."""
+    calls: list[dict[str, Any]] = []
+
+    def fake_paths(study: Any, seeds: list[int], out: Path, client: Any, **kw: Any):
+        calls.append(kw)
+        recs = [
+            synthetic_member(study, s * 10 + p) | {"seed": s, "path": p}
+            for s in seeds
+            for p in range(kw["paths"])
+        ]
+        ds = ensemble_dataset(recs, study)
+        return EnsembleResult(out, ds, summarise(ds, out))
+
+    monkeypatch.setattr(calib, "run_ensemble", fake_paths)
+    study = load_study(STUDY)
+    targets = {k: TARGETS[k] for k in ("peak_stress", "modulus")}
+    res = calib.calibrate_study(
+        study, targets, tmp_path / "cal", None, scales=[0.1], seeds=3, paths=2, max_evals=[2]
+    )
+    assert calls and all(kw["paths"] == 2 for kw in calls)
+    sm = res.best.summary
+    obs = calib.observation(sm, targets)
+    assert obs.n == 3  # three specimens, not six members
+    for k in targets:
+        assert sm[k]["n"] == 6 and obs.std[k] == sm[k]["specimen_std"] != sm[k]["std"]
+    assert res.report["paths"] == 2 and res.report["seeds"] == 3
+    assert "3 seeds x 2 loading paths" in res.lines()[0]
+    # without paths the observation is the members' std and count, as before
+    flat = fake_run_ensemble(study, [1, 2, 3], tmp_path, None).summary
+    obs = calib.observation(flat, targets)
+    assert obs.n == 3 and obs.std["modulus"] == flat["modulus"]["std"]
+    with pytest.raises(calib.ConfigError, match="--paths"):
+        calib.calibrate_study(study, targets, tmp_path / "x", None, scales=[0.1], seeds=3, paths=0)

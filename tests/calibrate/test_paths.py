@@ -19,7 +19,7 @@ from mcsflow.calibrate.ensemble import (
     run_ensemble,
     summarise,
 )
-from mcsflow.calibrate.stats import pooled_within
+from mcsflow.calibrate.stats import describe, describe_grouped, pooled_within
 from mcsflow.config import load_study
 
 STUDY = Path(__file__).resolve().parents[2] / "workflows" / "typical_conditions.toml"
@@ -70,6 +70,27 @@ def test_pooled_spread_is_the_within_group_std() -> None:
     assert math.isnan(pooled_within(np.array([1.0, 2.0]), np.array([0, 1]))["std"])
 
 
+def test_grouped_interval_comes_from_the_specimens_means() -> None:
+    from scipy import stats
+
+    v = np.array([1.0, 3.0, 10.0, 14.0, 7.0, np.nan])
+    g = np.array([0, 0, 1, 1, 2, 2])  # group means 2, 12, 7 (the NaN is left out)
+    d = describe_grouped(v, g)
+    assert d["specimens"] == 3 and d["n"] == 5
+    assert d["mean"] == pytest.approx(7.0, rel=1e-15)  # of the group means, not of the members
+    assert d["specimen_std"] == pytest.approx(5.0, rel=1e-15)
+    assert d["std"] == pytest.approx(float(np.std(v[:5], ddof=1)), rel=1e-15)
+    half = stats.t.ppf(0.975, 2) * 5.0 / math.sqrt(3.0)
+    assert d["ci95"] == pytest.approx([7.0 - half, 7.0 + half], rel=1e-12)
+    # the same members counted as independent give an interval about twice as narrow here
+    lo, hi = describe(v)["ci95"]
+    assert hi - lo < 0.6 * (2 * half)
+    one = describe_grouped(np.array([1.0, 2.0]), np.array([5, 5]))
+    assert one["specimens"] == 1 and one["mean"] == 1.5 and all(map(math.isnan, one["ci95"]))
+    none = describe_grouped(np.array([np.nan]), np.array([5]))
+    assert none["specimens"] == 0 and none["n"] == 0
+
+
 def test_ensemble_over_paths_on_dask(tmp_path: Path) -> None:
     from dask.distributed import Client
 
@@ -94,6 +115,15 @@ def test_ensemble_over_paths_on_dask(tmp_path: Path) -> None:
     assert spread["modulus"]["std"] == pytest.approx(math.sqrt(0.5) * 1e6, rel=1e-9)
     # the ensemble's own std mixes the seeds' 0.3 MPa steps into it
     assert s["peak_stress"]["std"] > 10 * spread["peak_stress"]["std"]
+    # mean and interval come from the three seeds' means (each seed: its two paths' mean)
+    seed_means = [np.mean([_record(sd, p)["peak_stress"] for p in (0, 1)]) for sd in SEEDS]
+    want = describe(np.array(seed_means))
+    got = s["peak_stress"]
+    assert got["specimens"] == 3 and got["n"] == 6
+    assert got["mean"] == pytest.approx(want["mean"], rel=1e-15)
+    assert got["specimen_std"] == pytest.approx(want["std"], rel=1e-12)
+    assert got["ci95"] == pytest.approx(want["ci95"], rel=1e-12)
+    assert any("from the means of the 3 specimens' paths" in ln for ln in res.lines())
     assert any("spread between the loading paths of one specimen (3 specimens)" in ln
                for ln in res.lines())  # fmt: skip
 
