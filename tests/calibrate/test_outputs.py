@@ -169,6 +169,8 @@ def test_calibration_over_paths_sees_the_specimens(
         return EnsembleResult(out, ds, summarise(ds, out))
 
     monkeypatch.setattr(calib, "run_ensemble", fake_paths)
+    _cli_passes_paths(tmp_path, monkeypatch, calls)
+    calls.clear()
     study = load_study(STUDY)
     targets = {k: TARGETS[k] for k in ("peak_stress", "modulus")}
     res = calib.calibrate_study(
@@ -188,3 +190,25 @@ def test_calibration_over_paths_sees_the_specimens(
     assert obs.n == 3 and obs.std["modulus"] == flat["modulus"]["std"]
     with pytest.raises(calib.ConfigError, match="--paths"):
         calib.calibrate_study(study, targets, tmp_path / "x", None, scales=[0.1], seeds=3, paths=0)
+
+
+def _cli_passes_paths(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, calls: list[Any]) -> None:
+    """``mcsflow calibrate --paths 2`` reaches every evaluation's ensemble; ``--paths 0`` is a
+    one-line error (exit 2) before anything starts."""
+    import contextlib
+
+    from typer.testing import CliRunner
+
+    import mcsflow.calibrate.cluster as cluster
+    from mcsflow.cli import app
+
+    monkeypatch.setattr(cluster, "dask_client", lambda spec: contextlib.nullcontext(None))
+    args = ["calibrate", str(STUDY), "--target", "peak_stress=4.61e6", "--scale", "0.1"]
+    args += ["--seeds", "2", "--max-evals", "1", "--out", str(tmp_path / "cli")]
+    r = CliRunner().invoke(app, [*args, "--paths", "2", "--json"])
+    assert r.exit_code == 0, r.stderr
+    line = json.loads(r.stdout.strip().splitlines()[-1])
+    assert line["paths"] == 2 and line["seeds"] == 2 and calls[0]["paths"] == 2
+    r = CliRunner().invoke(app, [*args[:-1], str(tmp_path / "bad"), "--paths", "0"])
+    assert r.exit_code == 2 and "--paths" in r.stderr
+    assert not (tmp_path / "bad").exists()
