@@ -211,3 +211,16 @@ def test_finished_members_are_read_once_and_not_rerun(
     assert res.summary["reused"] == 6
     with pytest.raises(ValueError, match=f"seed {SEEDS[0]} path 1 is not finished"):
         run_ensemble(study, SEEDS, out, None, paths=2, figure=False, finished=finished)
+
+
+def test_band_figure_colours_the_paths_by_specimen(tmp_path: Path) -> None:
+    from mcsflow.calibrate.figures import band_figure, member_colors
+
+    study = load_study(STUDY)
+    recs = [_record(s, p) for s, p in members_for(study, SEEDS, 2)]
+    ds = ensemble_dataset(recs, study)
+    colors = member_colors(ds)
+    assert colors == ["C0", "C0", "C1", "C1", "C2", "C2"]
+    assert member_colors(ensemble_dataset([_record(s, 0) for s in SEEDS], study)) is None
+    png = band_figure(ds, tmp_path / "band.png")
+    assert png.stat().st_size > 10_000
