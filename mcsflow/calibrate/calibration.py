@@ -342,6 +342,14 @@ def history_dataset(
     std = np.array([[r.obs.std[t] for t in names] for r in recs]).reshape(n, len(names))
     tgt = np.array([cfg.targets[t] for t in names])
     shape_keys = [s[0] for s in cfg.shape]
+    grouped = any("path_spread" in ensembles[r.index].summary for r in recs)
+    std_name = (
+        "std of the specimens' means (SI units; every specimen on its loading paths)"
+        if grouped
+        else "ensemble std (SI units)"
+    )
+    ok = np.array([int(ensembles[r.index].summary["ok"]) for r in recs], dtype=np.int64)
+    extra = {"specimens_ok": ("evaluation", np.array([r.obs.n for r in recs], dtype=np.int64))}
     ds = xr.Dataset(
         {
             "level": ("evaluation", np.array([r.level for r in recs], dtype=np.int64)),
@@ -361,9 +369,10 @@ def history_dataset(
                 np.array([r.theta for r in recs], dtype=np.float64).reshape(n, len(shape_keys)),
             ),
             "mean": (("evaluation", "target"), mean, {"long_name": "ensemble mean (SI units)"}),
-            "std": (("evaluation", "target"), std, {"long_name": "ensemble std (SI units)"}),
+            "std": (("evaluation", "target"), std, {"long_name": std_name}),
             "rel_error": (("evaluation", "target"), mean / tgt - 1.0, {"units": "1"}),
-            "members_ok": ("evaluation", np.array([r.obs.n for r in recs], dtype=np.int64)),
+            "members_ok": ("evaluation", ok),
+            **(extra if grouped else {}),
             "target_value": ("target", tgt),
             "jacobian": (("target", "scaling"), result.jacobian),
             "wall_time": (

@@ -183,6 +183,10 @@ def test_calibration_over_paths_sees_the_specimens(
     for k in targets:
         assert sm[k]["n"] == 6 and obs.std[k] == sm[k]["specimen_std"] != sm[k]["std"]
     assert res.report["paths"] == 2 and res.report["seeds"] == 3
+    hist = xr.open_zarr(res.out / "history.zarr", zarr_format=3, consolidated=False).load()
+    assert hist["members_ok"].values.tolist() == [6] * hist.sizes["evaluation"]
+    assert hist["specimens_ok"].values.tolist() == [3] * hist.sizes["evaluation"]
+    assert "specimens' means" in hist["std"].attrs["long_name"]
     assert "3 seeds x 2 loading paths" in res.lines()[0]
     # without paths the observation is the members' std and count, as before
     flat = fake_run_ensemble(study, [1, 2, 3], tmp_path, None).summary
