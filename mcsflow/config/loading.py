@@ -44,6 +44,15 @@ class LoadingConfig(Section):
     relax_steps: int = Field(
         2000, ge=0, description="relaxation steps after removing the vessel side walls [1]"
     )
+    relax_damping: float | None = Field(
+        None,
+        ge=0.0,
+        lt=1.0,
+        description="local damping alpha during the relaxation [1]; default: the engine's. "
+        "With the low AE damping the freed specimen rings laterally through the relaxation, "
+        "and where that ringing stands when loading starts moves the answer "
+        "(docs/timestep.md); a high value (0.7, PFC's default) settles it first",
+    )
 
     @model_validator(mode="after")
     def _check(self) -> Self:

@@ -175,6 +175,13 @@ class Simulation(Restart, Diagnostics, QuasiStatic, Bodies, EventOutput):
         """Local damping α [1]."""
         return float(self._fp[L.FP_ALPHA])
 
+    @damping.setter
+    def damping(self, value: float) -> None:
+        """Set α [1] for the steps that follow (in [0, 1))."""
+        if not 0.0 <= value < 1.0:
+            raise RunError(f"damping: must be in [0, 1), got {value}")
+        self._fp[L.FP_ALPHA] = float(value)
+
     @property
     def window_max(self) -> int:
         """W_max [steps] of the AE taps."""
