@@ -49,9 +49,8 @@ class LoadingConfig(Section):
         ge=0.0,
         lt=1.0,
         description="local damping alpha during the relaxation [1]; default: the engine's. "
-        "With the low AE damping the freed specimen rings laterally through the relaxation, "
-        "and where that ringing stands when loading starts moves the answer "
-        "(docs/timestep.md); a high value (0.7, PFC's default) settles it first",
+        "With the low AE damping the freed specimen still rings laterally when loading starts; "
+        "a high value (0.7, PFC's default) settles most of it first (docs/run.md)",
     )
 
     @model_validator(mode="after")
