@@ -37,15 +37,20 @@ def _resize_and_fill(
     """Grow every array to ``stop`` rows and write rows ``start:stop``, all arrays at once.
 
     The variables go concurrently through Zarr's async API (one event-loop round trip per
-    flush instead of two per variable: about 10x fewer waits for a 17-variable group).
+    flush instead of two per variable: about 10x fewer waits for a 17-variable group). If one
+    of them fails, the others are still awaited before the first error is raised, so no write
+    is still in flight when the caller trims the arrays back (it would grow one again).
     """
 
-    async def all_of() -> None:
-        await asyncio.gather(
-            *(_one(a.async_array, buf[k][: stop - start], start, stop) for k, a in arrays.items())
+    async def all_of() -> list[BaseException | None]:
+        return await asyncio.gather(
+            *(_one(a.async_array, buf[k][: stop - start], start, stop) for k, a in arrays.items()),
+            return_exceptions=True,
         )
 
-    sync(all_of())
+    errors = [e for e in sync(all_of()) if isinstance(e, BaseException)]
+    if errors:
+        raise errors[0]
 
 
 class GroupWriter:

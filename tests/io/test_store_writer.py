@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import errno
+import time
 from pathlib import Path
 
 import numpy as np
@@ -104,6 +105,42 @@ def test_wrong_variable_set_or_dtype_is_rejected(store: RunStore) -> None:
     with pytest.raises(TypeError, match="numpy array"):
         w.append({**good, "x": [0.0] * 4})
     assert w.total_rows == 0
+
+
+def test_failed_flush_trims_only_after_every_write_has_landed(
+    store: RunStore, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The first variable's write fails at once while the others are still growing their
+    arrays: the trim must wait for them, or a late resize grows an array past the commit."""
+    import asyncio
+
+    w = store.cracks
+    w.append(rows("cracks", 0, 32))
+    calls = {"resize": 0, "setitem": 0}
+    resize, setitem = AsyncArray.resize, AsyncArray.setitem
+
+    async def slow_resize(self: AsyncArray, shape: tuple[int], *a: object, **k: object) -> None:  # type: ignore[type-arg]
+        if shape[0] > self.shape[0]:  # a grow of the flush (the trim shrinks)
+            calls["resize"] += 1
+            if calls["resize"] > 1:  # every variable but the first grows late
+                await asyncio.sleep(0.2)
+        await resize(self, shape, *a, **k)  # type: ignore[arg-type]
+
+    async def failing(self: AsyncArray, selection: object, value: object) -> None:  # type: ignore[type-arg]
+        calls["setitem"] += 1
+        if calls["setitem"] == 1:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        await setitem(self, selection, value)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(AsyncArray, "resize", slow_resize)
+    monkeypatch.setattr(AsyncArray, "setitem", failing)
+    with pytest.raises(RunError, match="trimmed to 32"):
+        w.append(rows("cracks", 32, 16))
+    time.sleep(0.5)  # long enough for a late grow to land, had the trim not waited for it
+    monkeypatch.undo()
+    assert calls["resize"] == len(w.variables)  # every variable's write was started
+    for name in w.variables:
+        assert zarr.open_array(str(store.path / "cracks" / name), mode="r").shape == (32,)
 
 
 def test_disk_full_during_flush(store: RunStore, monkeypatch: pytest.MonkeyPatch) -> None:
