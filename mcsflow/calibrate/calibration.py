@@ -229,17 +229,23 @@ def observation(summary: dict[str, Any], targets: Iterable[str]) -> Observation:
     specimens' means and the number of specimens, since the paths of one specimen are not
     independent draws."""
     nan = math.nan
+    grouped = _grouped(summary)
     mean, std = {}, {}
     n = int(summary["ok"])
     for k in targets:
         d = summary[k]
-        sd = d["std"]
-        if "specimens" in d:
-            sd = d["specimen_std"]
+        sd = d["specimen_std"] if grouped else d["std"]
+        if grouped:
             n = min(n, int(d["specimens"]))
         mean[k] = d["mean"] if d["mean"] is not None else nan
         std[k] = sd if sd is not None else nan
     return Observation(mean=mean, std=std, n=n)
+
+
+def _grouped(summary: dict[str, Any]) -> bool:
+    """Whether an ensemble summary has loading paths, i.e. its statistics are over specimens
+    (:func:`~mcsflow.calibrate.ensemble.summarise` then adds ``path_spread``)."""
+    return "path_spread" in summary
 
 
 def micro_parameters(study: Study) -> dict[str, dict[str, float]]:
@@ -342,14 +348,14 @@ def history_dataset(
     std = np.array([[r.obs.std[t] for t in names] for r in recs]).reshape(n, len(names))
     tgt = np.array([cfg.targets[t] for t in names])
     shape_keys = [s[0] for s in cfg.shape]
-    grouped = any("path_spread" in ensembles[r.index].summary for r in recs)
+    grouped = any(_grouped(ensembles[r.index].summary) for r in recs)
     std_name = (
         "std of the specimens' means (SI units; every specimen on its loading paths)"
         if grouped
         else "ensemble std (SI units)"
     )
     ok = np.array([int(ensembles[r.index].summary["ok"]) for r in recs], dtype=np.int64)
-    extra = {"specimens_ok": ("evaluation", np.array([r.obs.n for r in recs], dtype=np.int64))}
+    specimens = np.array([r.obs.n for r in recs], dtype=np.int64)  # the observation's count
     ds = xr.Dataset(
         {
             "level": ("evaluation", np.array([r.level for r in recs], dtype=np.int64)),
@@ -372,7 +378,7 @@ def history_dataset(
             "std": (("evaluation", "target"), std, {"long_name": std_name}),
             "rel_error": (("evaluation", "target"), mean / tgt - 1.0, {"units": "1"}),
             "members_ok": ("evaluation", ok),
-            **(extra if grouped else {}),
+            **({"specimens_ok": ("evaluation", specimens)} if grouped else {}),
             "target_value": ("target", tgt),
             "jacobian": (("target", "scaling"), result.jacobian),
             "wall_time": (

@@ -43,6 +43,14 @@ __all__ = [
 ]
 
 
+def _checked_damping(value: float, key: str) -> float:
+    """Local damping α as a float, or a one-line :class:`RunError` naming ``key`` if it is
+    outside [0, 1)."""
+    if not 0.0 <= value < 1.0:
+        raise RunError(f"{key}: must be in [0, 1), got {value}")
+    return float(value)
+
+
 class Simulation(Restart, Diagnostics, QuasiStatic, Bodies, EventOutput):
     """A running 2-D bonded DEM model (discs, clumps, walls, parallel bonds, AE taps).
 
@@ -81,8 +89,7 @@ class Simulation(Restart, Diagnostics, QuasiStatic, Bodies, EventOutput):
         tap_capacity: int = 65536,
         _restore: dict[str, np.ndarray] | None = None,
     ) -> None:
-        if not 0.0 <= damping < 1.0:
-            raise RunError(f"engine.damping: must be in [0, 1), got {damping}")
+        damping = _checked_damping(damping, "engine.damping")
         if window_max < 0:
             raise RunError(f"output.ae_window_max: must be >= 0, got {window_max}")
         self.state = state
@@ -178,9 +185,7 @@ class Simulation(Restart, Diagnostics, QuasiStatic, Bodies, EventOutput):
     @damping.setter
     def damping(self, value: float) -> None:
         """Set α [1] for the steps that follow (in [0, 1))."""
-        if not 0.0 <= value < 1.0:
-            raise RunError(f"damping: must be in [0, 1), got {value}")
-        self._fp[L.FP_ALPHA] = float(value)
+        self._fp[L.FP_ALPHA] = _checked_damping(value, "damping")
 
     @property
     def window_max(self) -> int:
