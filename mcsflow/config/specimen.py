@@ -7,6 +7,7 @@ from typing import Self
 from pydantic import Field, model_validator
 
 from mcsflow.config.base import Section
+from mcsflow.config.engine import STABLE_FACTOR
 
 
 class SandConfig(Section):
@@ -124,6 +125,13 @@ class PackingConfig(Section):
         1.0e-2, gt=0.0, description="relaxed when mean unbalanced/mean contact force is below [1]"
     )
     damping: float = Field(0.7, ge=0.0, lt=1.0, description="local damping during genesis [1]")
+    safety_factor: float | None = Field(
+        None,
+        gt=0.0,
+        le=STABLE_FACTOR,
+        description="genesis time step as a multiple of the critical step estimate (null: "
+        "[engine] safety_factor); lets a study load at another step from the same specimen [1]",
+    )
     friction: float | None = Field(
         None,
         ge=0.0,

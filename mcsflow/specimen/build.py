@@ -247,12 +247,13 @@ def packing_params(study: Study) -> packing.PackingParams:
 def settle_params(study: Study) -> settle.SettleParams:
     """The study's ``[packing]`` section as :class:`~mcsflow.specimen.settle.SettleParams`: keys
     of the same names except ``max_steps`` (from ``relax_max_steps``), ``isotropic_stress`` →
-    ``stress``, the safety factor and threads of ``[engine]``."""
+    ``stress``, the threads of ``[engine]`` and its safety factor unless ``[packing]`` sets its
+    own (``packing.safety_factor``)."""
     c = study.packing
     renamed = {
         "max_steps": c.relax_max_steps,  # [packing] max_steps is the budget of stages 1-3
         "stress": c.isotropic_stress,
-        "safety": study.engine.safety_factor,
+        "safety": study.engine.safety_factor if c.safety_factor is None else c.safety_factor,
         "threads": study.engine.threads,
     }
     return settle.SettleParams(**{**_same_named(settle.SettleParams, c), **renamed})

@@ -208,3 +208,17 @@ def test_build_simulation_holds_the_isotropic_stress(spec: Specimen) -> None:
     # the engine sees the packed state in equilibrium at the installed stress (0.05 MPa +- 50 %)
     assert np.all(np.abs(sim.wall_stress() - 5e4) < 2.5e4)
     assert int(np.sum(sim.state.bond_state != 3)) == 0
+
+
+def test_genesis_step_follows_the_engine_unless_packing_sets_its_own() -> None:
+    from mcsflow.specimen.build import settle_params
+
+    base = load_study(STUDY)
+    fast = base.with_overrides(**{"engine.safety_factor": 1.25})
+    pinned = fast.with_overrides(**{"packing.safety_factor": base.engine.safety_factor})
+    assert settle_params(base).safety == base.engine.safety_factor == 0.8
+    assert settle_params(fast).safety == 1.25
+    # a study that loads at another step keeps the default study's genesis, every setting of it
+    assert settle_params(pinned) == settle_params(base)
+    with pytest.raises(ValueError, match="safety_factor"):
+        base.with_overrides(**{"packing.safety_factor": 1.5})
