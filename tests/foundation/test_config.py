@@ -105,3 +105,29 @@ def test_workflow_studies_load() -> None:
         if p.name.startswith("typical_conditions"):
             assert (s.composition.n_lab, s.composition.pore_filling) == (0.405, 0.182), p.name
             assert (s.geometry.width, s.geometry.height) == (0.05, 0.10), p.name
+
+
+def test_fast_study_is_the_calibrated_study_at_another_step() -> None:
+    """``typical_conditions_calibrated_fast.toml`` differs from the calibrated study in the step,
+    the relaxation's damping and the name only, and its genesis keeps the calibrated step, so it
+    loads the calibrated study's specimens (a recalibration must be carried into both files)."""
+    from mcsflow.specimen.build import packing_params, settle_params
+
+    wf = Path(__file__).parents[2] / "workflows"
+    cal = load_study(wf / "typical_conditions_calibrated.toml")
+    fast = load_study(wf / "typical_conditions_calibrated_fast.toml")
+
+    def flat(d: dict, prefix: str = "") -> dict:
+        out = {}
+        for k, v in d.items():
+            out.update(flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v})
+        return out
+
+    a, b = flat(cal.model_dump(mode="json")), flat(fast.model_dump(mode="json"))
+    differ = {k for k in a if a[k] != b[k]}
+    assert differ == {
+        "study.name", "engine.safety_factor", "loading.relax_damping", "packing.safety_factor"
+    }  # fmt: skip
+    assert (fast.engine.safety_factor, fast.loading.relax_damping) == (1.25, 0.7)
+    assert settle_params(fast) == settle_params(cal)
+    assert packing_params(fast) == packing_params(cal)
