@@ -234,9 +234,11 @@ def observation(summary: dict[str, Any], targets: Iterable[str]) -> Observation:
     n = int(summary["ok"])
     for k in targets:
         d = summary[k]
-        sd = d["specimen_std"] if grouped else d["std"]
         if grouped:
+            sd = d["specimen_std"]
             n = min(n, int(d["specimens"]))
+        else:
+            sd = d["std"]
         mean[k] = d["mean"] if d["mean"] is not None else nan
         std[k] = sd if sd is not None else nan
     return Observation(mean=mean, std=std, n=n)

@@ -117,17 +117,15 @@ def test_fast_study_is_the_calibrated_study_at_another_step() -> None:
     cal = load_study(wf / "typical_conditions_calibrated.toml")
     fast = load_study(wf / "typical_conditions_calibrated_fast.toml")
 
-    def flat(d: dict, prefix: str = "") -> dict:
-        out = {}
-        for k, v in d.items():
-            out.update(flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v})
-        return out
-
-    a, b = flat(cal.model_dump(mode="json")), flat(fast.model_dump(mode="json"))
-    differ = {k for k in a if a[k] != b[k]}
-    assert differ == {
-        "study.name", "engine.safety_factor", "loading.relax_damping", "packing.safety_factor"
-    }  # fmt: skip
+    a, b = cal.model_dump(mode="json"), fast.model_dump(mode="json")
+    changed = (
+        ("study", "name"), ("engine", "safety_factor"),
+        ("loading", "relax_damping"), ("packing", "safety_factor"),
+    )  # fmt: skip
+    for section, key in changed:
+        assert b[section][key] != a[section][key], (section, key)
+        b[section][key] = a[section][key]
+    assert b == a  # nothing else differs
     assert (fast.engine.safety_factor, fast.loading.relax_damping) == (1.25, 0.7)
     assert settle_params(fast) == settle_params(cal)
     assert packing_params(fast) == packing_params(cal)
