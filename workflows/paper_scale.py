@@ -16,6 +16,10 @@ Each stage is one ``mcsflow`` command in a child process, its stores in the work
 3. ``analyse``  -> the ``events`` group of ``run.zarr``
 4. ``report``   -> ``report/`` (figures, ``summary.json``, ``report.md``)
 
+Every ``--heartbeat`` seconds (default 60) a line gives the stage's wall time, memory and the
+machine's load; during the run it also gives the run's progress, read from the live run store
+(its committed ``history`` rows): step, strain, stress, the peak so far, cracks and steps/s.
+
 ``pipeline.json`` in the work folder records each finished stage with its wall time and peak
 memory, so running the same command again after an interruption (Ctrl-C, a crash, a killed
 machine) skips what is finished and resumes the run from its last checkpoint. Wall times add up
@@ -107,11 +111,20 @@ def tree_rss_bytes(pid: int) -> int:
 
 
 class Sampler(threading.Thread):
-    """Samples the process tree's RSS every ``every`` s; a heartbeat line every ``beat`` s."""
+    """Samples the process tree's RSS every 0.5 s; a heartbeat line every ``beat`` s, ending
+    with what ``detail()`` says (if anything: the run's progress)."""
 
-    def __init__(self, pid: int, label: str, say: Callable[[str], None], beat: float) -> None:
+    def __init__(
+        self,
+        pid: int,
+        label: str,
+        say: Callable[[str], None],
+        beat: float,
+        detail: Callable[[], str | None] | None = None,
+    ) -> None:
         super().__init__(daemon=True)
         self.pid, self.label, self.say, self.beat = pid, label, say, beat
+        self.detail = detail
         self.peak = 0
         self.stop = threading.Event()
         self.t0 = time.perf_counter()
@@ -124,10 +137,58 @@ class Sampler(threading.Thread):
             now = time.perf_counter()
             if self.beat > 0 and now >= next_beat:
                 next_beat = now + self.beat
+                extra = self.detail() if self.detail is not None else None
                 self.say(
                     f"{self.label}: {_hms(now - self.t0)} so far, memory {rss / GIB:.2f} GiB, "
-                    f"load {os.getloadavg()[0]:.1f}"
+                    f"load {os.getloadavg()[0]:.1f}" + (f"; {extra}" if extra else "")
                 )
+
+
+class RunProgress:
+    """The run's progress read from its live store (the ``history`` group, committed rows):
+    the latest sample, the peak so far and the rate since the previous call.
+
+    Rows older than ``since`` (a wall-clock time, ``time.time()``) are not this attempt's: a
+    store about to be replaced by ``--overwrite`` says nothing until its new history exists.
+    """
+
+    def __init__(self, store: Path, since: float) -> None:
+        self.store, self.since = store, since
+        self.last: tuple[float, int] | None = None
+
+    def __call__(self) -> str | None:
+        from mcsflow.errors import InputFileError
+        from mcsflow.io import open_group
+        from mcsflow.loading.progress import progress_line
+
+        head = self.store / "history" / "zarr.json"
+        try:
+            if head.stat().st_mtime < self.since:
+                return None
+            h = open_group(self.store, "history", retries=2)
+            n = int(h.sizes.get("sample", 0))
+            if n == 0:
+                return None
+            cols = {k: h[k].values for k in ("step", "strain", "stress")}
+            cracks = {k: int(h[k].values[-1]) for k in ("cracks_tensile", "cracks_shear")}
+        except (OSError, InputFileError, KeyError, ValueError):
+            return None  # not written yet, or mid-flush: the next beat tries again
+        k = int(cols["stress"].argmax())
+        step, now = int(cols["step"][-1]), time.perf_counter()
+        rate = float("nan")
+        if self.last is not None and now > self.last[0]:
+            rate = (step - self.last[1]) / (now - self.last[0])
+        self.last = (now, step)
+        return progress_line(
+            step=step,
+            strain=float(cols["strain"][-1]),
+            stress=float(cols["stress"][-1]),
+            peak_stress=float(cols["stress"][k]),
+            peak_strain=float(cols["strain"][k]),
+            steps_per_s=rate,
+            elapsed_s=None,
+            **cracks,
+        )
 
 
 # --------------------------------------------------------------------------- stages
@@ -143,7 +204,11 @@ class StageResult:
 
 
 def run_child(
-    cmd: Sequence[str], label: str, say: Callable[[str], None], beat: float
+    cmd: Sequence[str],
+    label: str,
+    say: Callable[[str], None],
+    beat: float,
+    detail: Callable[[], str | None] | None = None,
 ) -> StageResult:
     """Run ``cmd`` (stderr passes through: the command's own progress), sampling memory.
 
@@ -153,7 +218,7 @@ def run_child(
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
     proc = subprocess.Popen(list(cmd), stdout=subprocess.PIPE, text=True, encoding="utf-8")
-    sampler = Sampler(proc.pid, label, say, beat)
+    sampler = Sampler(proc.pid, label, say, beat, detail)
     sampler.start()
     chunks: list[str] = []
     reader = threading.Thread(target=lambda: chunks.append(proc.stdout.read()), daemon=True)  # type: ignore[union-attr]
@@ -348,7 +413,8 @@ class Pipeline:
         st = self.stage(name)
         st["attempts"] += 1
         self.say(f"{name}: {' '.join(cmd[3:])}")
-        res = run_child(cmd, name, self.say, self.opt.heartbeat)
+        detail = RunProgress(self.run_store, time.time()) if name == "run" else None
+        res = run_child(cmd, name, self.say, self.opt.heartbeat, detail)
         st["seconds"] += res.seconds
         st["peak_bytes"] = max(st["peak_bytes"], res.peak_bytes)
         st.setdefault("load_start", []).append(round(res.load[0], 2))

@@ -35,12 +35,19 @@ def register(app: typer.Typer) -> None:
         resume: bool = typer.Option(False, "--resume", help="continue from the last checkpoint"),
         overwrite: bool = typer.Option(False, "--overwrite", help="replace an existing store"),
         as_json: bool = typer.Option(False, "--json", help="last line: the summary as JSON"),
+        progress_every: float = typer.Option(
+            60.0,
+            "--progress-every",
+            help="when stderr is not a terminal (a log file): a progress line every S seconds",
+        ),
     ) -> None:
         """Run the uniaxial compression test of the study into a run store."""
         from mcsflow.config import load_study
         from mcsflow.runner import config_from_store, resume_run, start_run
 
         log = _logger(as_json)
+        if not progress_every >= 0.0:
+            raise fail(f"--progress-every: must be >= 0 seconds, got {progress_every}")
         if resume and overwrite:
             raise fail("--resume and --overwrite: give one of them")
         try:
@@ -72,7 +79,7 @@ def register(app: typer.Typer) -> None:
             typer.echo("interrupted before loading started: no run store kept", err=True)
             raise typer.Exit(EXIT_INTERRUPTED) from None
         try:
-            with _progress(job, quiet=as_json) as progress:
+            with _progress(job, quiet=as_json, every=progress_every) as progress:
                 summary = job.run(progress)
         except KeyboardInterrupt:
             typer.echo(
@@ -104,17 +111,24 @@ def _logger(quiet: bool):  # type: ignore[no-untyped-def]
 
 
 class _progress:
-    """A rich progress line: strain, stress, cracks, steps/s, ETA to the strain limit."""
+    """Progress on stderr: on a terminal a rich bar (strain, stress, cracks, steps/s, ETA to the
+    strain limit); otherwise (a log file, a batch job) a plain line every ``every`` seconds."""
 
-    def __init__(self, job, *, quiet: bool) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, job, *, quiet: bool, every: float) -> None:  # type: ignore[no-untyped-def]
         self.job = job
         self.quiet = quiet
+        self.every = every
         self.bar = None
         self.task = None
 
     def __enter__(self):  # type: ignore[no-untyped-def]
         if self.quiet:
             return None
+        if not sys.stderr.isatty():
+            from mcsflow.loading.progress import ProgressLog
+
+            plain = ProgressLog(lambda line: typer.echo(line, err=True), self.every)
+            return lambda p, rate: plain.sample(p)
         from rich.console import Console
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 

@@ -350,3 +350,43 @@ def test_bad_config_refused_before_any_store(
     lines = proc.stderr.strip().splitlines()
     assert lines[-1].startswith(f"error: {needle}") and "Traceback" not in proc.stderr
     assert not out.exists()
+
+
+def test_log_gets_plain_progress_lines(
+    tmp_path: Path, specimen_store: Path, short_reference: Reference
+) -> None:
+    """stderr to a pipe (not a terminal), ``--progress-every 0``: one plain line per history
+    sample, each naming that sample's step, strain, stress and cracks, and the peak so far;
+    stdout keeps the summary paragraph."""
+    out = tmp_path / "logged.zarr"
+    proc = run_cli(
+        "run", short_reference.config, "--out", out, "--specimen", specimen_store,
+        "--progress-every", "0",
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.startswith("step ")]
+    h = open_group(out, "history").load()
+    assert len(lines) == h.sizes["sample"]
+    peak = -np.inf
+    for line, k in zip(lines, range(h.sizes["sample"]), strict=True):
+        step, strain, stress = int(h.step[k]), float(h.strain[k]), float(h.stress[k])
+        peak = max(peak, stress)
+        cracks = int(h.cracks_tensile[k]) + int(h.cracks_shear[k])
+        assert line.startswith(
+            f"step {step}  ε {strain * 1e3:.3f} ‰  σ {stress / 1e6:.3f} MPa  "
+            f"peak {peak / 1e6:.3f} MPa"
+        ), (k, line)
+        assert f"  cracks {cracks} (" in line
+    assert "Peak stress" in proc.stdout
+
+
+def test_negative_progress_interval_is_refused(tmp_path: Path, specimen_store: Path) -> None:
+    out = tmp_path / "never.zarr"
+    proc = run_cli(
+        "run", SMALL_STUDY, "--out", out, "--specimen", specimen_store, "--progress-every", "-5"
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "error: --progress-every: must be >= 0 seconds, got -5.0"
+    ]
+    assert not out.exists()

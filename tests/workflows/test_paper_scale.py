@@ -87,6 +87,40 @@ def test_run_child_reports_peak_memory_and_exit_code() -> None:
     assert res.seconds > 0
 
 
+def test_heartbeat_reads_the_runs_progress_from_its_store(
+    short_reference: Reference, tmp_path: Path
+) -> None:
+    """The run stage's heartbeat: the last committed history sample of the run store, the peak
+    so far, and the rate between two beats; nothing from a store older than the attempt or
+    from no store at all."""
+    import numpy as np
+
+    from mcsflow.io import open_group
+
+    h = open_group(short_reference.store, "history").load()
+    read = ps.RunProgress(short_reference.store, since=0.0)
+    first = read()
+    k = int(np.argmax(h.stress.values))
+    assert first is not None and first.startswith(
+        f"step {int(h.step[-1])}  ε {float(h.strain[-1]) * 1e3:.3f} ‰  "
+        f"σ {float(h.stress[-1]) / 1e6:.3f} MPa  "
+        f"peak {float(h.stress[k]) / 1e6:.3f} MPa at {float(h.strain[k]) * 1e3:.3f} ‰  "
+        f"cracks {int(h.cracks_tensile[-1]) + int(h.cracks_shear[-1])} ("
+    )
+    assert "steps/s" not in first  # one reading: no rate yet
+    assert "0 steps/s" in (read() or "")  # the finished store did not advance
+    assert ps.RunProgress(short_reference.store, since=time.time() + 60.0)() is None
+    assert ps.RunProgress(tmp_path / "none.zarr", since=0.0)() is None
+
+
+def test_heartbeat_line_carries_the_detail() -> None:
+    said: list[str] = []
+    code = "import time; time.sleep(1.6)"
+    ps.run_child([sys.executable, "-c", code], "run", said.append, 0.5, lambda: "step 7")
+    assert said and all(line.endswith("; step 7") for line in said)
+    assert all(line.startswith("run: ") and " so far, memory " in line for line in said)
+
+
 def test_store_complete_and_sizes(tmp_path: Path) -> None:
     store = tmp_path / "s.zarr"
     assert not ps.store_complete(store)
