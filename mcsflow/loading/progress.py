@@ -67,8 +67,8 @@ class ProgressLog:
     Call :meth:`sample` with each history sample (any object with the ``history`` row's
     ``step``, ``strain``, ``stress``, ``cracks_tensile`` and ``cracks_shear``). The rate is
     measured from the previous line (or the first sample) to this one (steps / wall time), so
-    it includes everything the run does between blocks. ``every`` = 0 writes a line at every sample. ``clock`` is the wall
-    clock [s] (injectable for tests).
+    it includes everything the run does between blocks. ``every`` = 0 writes a line at every
+    sample. ``clock`` is the wall clock [s] (injectable for tests).
     """
 
     def __init__(
