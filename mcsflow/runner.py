@@ -389,7 +389,7 @@ def prepare(
             spec = load_specimen(specimen)
         else:
             log(f"generating the specimen (scale {study.geometry.scale:g}, seed {seed})")
-            spec = build_specimen(study, seed=seed)
+            spec = build_specimen(study, seed=seed, log=log)
         info = study.study
         moved = perturb_specimen(spec, seed, info.perturbation, info.perturbation_size)
         if moved is not None:

@@ -54,6 +54,10 @@ def write_specimen_store(spec: object, out: Path, study_json: str) -> None:
     tmp.rename(out)
 
 
+def _echo_err(msg: str) -> None:
+    typer.echo(msg, err=True)
+
+
 def register(app: typer.Typer) -> None:
     """Add the `generate` command to the CLI."""
 
@@ -82,7 +86,7 @@ def register(app: typer.Typer) -> None:
         if seed is not None and seed < 0:
             raise ConfigError(f"--seed: {seed} must be >= 0")
         study = study.with_overrides(**{"geometry.scale": scale, "study.seed": seed})
-        spec = build_specimen(study)
+        spec = build_specimen(study, log=None if as_json else _echo_err)
         write_specimen_store(spec, out, study.to_json())
         if figures is not None:
             from mcsflow.specimen.crystals import CrystalParams

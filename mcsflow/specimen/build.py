@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -260,13 +261,21 @@ def settle_params(study: Study) -> settle.SettleParams:
 
 
 def build_specimen(
-    study: Study, *, scale: float | None = None, seed: int | None = None, pack: bool = True
+    study: Study,
+    *,
+    scale: float | None = None,
+    seed: int | None = None,
+    pack: bool = True,
+    log: Callable[[str], None] | None = None,
 ) -> Specimen:
     """Generate the specimen of ``study`` (``scale``/``seed`` override the study's values).
 
     ``pack=False`` stops after the initial non-overlapping placement at full radii scaled by
     ``initial_radius_factor`` (for tests of the earlier stages; bonds are then near-contacts).
+    ``log`` receives one line as each stage ends (what it made, its wall time); the specimen
+    does not depend on it.
     """
+    say = log if log is not None else (lambda msg: None)
     t0 = time.perf_counter()
     timings: dict[str, float] = {}
     geo = study.geometry
@@ -297,6 +306,7 @@ def build_specimen(
             "for this PSD"
         )
     timings["psd"] = time.perf_counter() - t0
+    say(f"genesis: {r_sand.size} sand discs from the PSD ({timings['psd']:.1f} s)")
 
     # crystals (eqs 7-13)
     t = time.perf_counter()
@@ -306,6 +316,10 @@ def build_specimen(
     r_seed = cal.r_min * cal.seed_radius_factor
     cs = crystals.generate_crystals(cp, r_seed, comp.calcite_fraction, width, height, rng)
     timings["crystals"] = time.perf_counter() - t
+    say(
+        f"genesis: {cs.n_crystals} calcite crystals of {cs.seed_x.size} seeds "
+        f"({timings['crystals']:.1f} s)"
+    )
 
     # initial placement at reduced radii
     t = time.perf_counter()
@@ -318,6 +332,7 @@ def build_specimen(
     order = spatial_order(sx, sy, 2.0 * float(np.median(r_sand)))
     sx, sy, r_sand = sx[order], sy[order], r_sand[order]
     timings["placement"] = time.perf_counter() - t
+    say(f"genesis: placed at reduced radii ({timings['placement']:.1f} s)")
 
     # packing (stages 1-3) on the engine, frictionless
     t = time.perf_counter()
@@ -334,6 +349,8 @@ def build_specimen(
             walls=packer.walls.copy(), contacts=packer.ncont.copy(), stats={"packed": False},
         )  # fmt: skip
     timings["packing"] = time.perf_counter() - t
+    if pack:
+        say(f"genesis: packed, radii grown to size ({timings['packing']:.1f} s)")
 
     ns = r_sand.size
     material = np.concatenate([np.zeros(ns, np.int8), np.ones(cs.seed_x.size, np.int8)])
@@ -367,6 +384,10 @@ def build_specimen(
         res.stats["contacts_final"] = packing.count_histogram(res.contacts[:ns])
         res.stats["floaters_left"] = int(np.sum(res.contacts[:ns] < study.packing.min_contacts))
         timings["relaxation"] = time.perf_counter() - t
+        say(
+            f"genesis: frictional relaxation, porosity {res.stats['final']['porosity']:.4f} "
+            f"({timings['relaxation']:.1f} s)"
+        )
 
     # bonds
     t = time.perf_counter()
@@ -375,6 +396,7 @@ def build_specimen(
         study.bonding.gap_ratio, study.bonding.strength_floor, rng,
     )  # fmt: skip
     timings["bonding"] = time.perf_counter() - t
+    say(f"genesis: {bonds.i.size} parallel bonds ({timings['bonding']:.1f} s)")
     degree = np.bincount(np.concatenate([bonds.i, bonds.j]), minlength=res.x.size)[:ns]
     res.stats["bonds_per_sand_disc"] = packing.count_histogram(degree)
 

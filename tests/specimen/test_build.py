@@ -97,10 +97,19 @@ def test_bonds_are_classed_and_valid(spec: Specimen) -> None:
     assert np.all(b.ten > 0) and np.all(b.coh > 0)
 
 
-def test_same_seed_same_specimen(spec: Specimen) -> None:
-    again = build_specimen(load_study(STUDY), scale=0.1, seed=11)
+def test_same_seed_same_specimen_and_a_line_per_stage(spec: Specimen) -> None:
+    """The same seed gives the same specimen, whether or not its stages are logged; the log has
+    one line per stage, naming what it made."""
+    said: list[str] = []
+    again = build_specimen(load_study(STUDY), scale=0.1, seed=11, log=said.append)
     assert np.array_equal(again.x, spec.x) and np.array_equal(again.radius, spec.radius)
     assert np.array_equal(again.bonds.ten, spec.bonds.ten)
+    s = spec.summary()
+    assert len(said) == 6 and all(line.startswith("genesis: ") for line in said)
+    assert said[0].startswith(f"genesis: {s['sand_discs']} sand discs from the PSD (")
+    assert said[1].startswith(f"genesis: {s['crystals']} calcite crystals of {s['calcite_seeds']}")
+    assert f"porosity {s['porosity']:.4f} (" in said[4]
+    assert said[5].startswith(f"genesis: {spec.bonds.i.size} parallel bonds (")
 
 
 def test_dataset_round_trip(spec: Specimen) -> None:
