@@ -189,7 +189,10 @@ def test_cli_bad_study_one_line(tmp_path: Path, replace: tuple[str, str], msg: s
     p.write_text(text, encoding="utf-8")
     res = CliRunner().invoke(app, ["generate", str(p), "--out", str(tmp_path / "o.zarr")])
     assert res.exit_code == 2, res.output
-    assert msg in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    # one error line, last; before it only the lines of the genesis stages that had finished
+    *done, last = res.stderr.strip().splitlines()
+    assert last.startswith("error: ") and msg in last and "Traceback" not in res.stderr
+    assert all(line.startswith("genesis: ") for line in done)
     assert not (tmp_path / "o.zarr").exists()
 
 
