@@ -145,11 +145,13 @@ class Sampler(threading.Thread):
 
 
 class RunProgress:
-    """The run's progress read from its live store (the ``history`` group, committed rows):
-    the latest sample, the peak so far and the rate since the previous call.
+    """The run's progress read from its live store (``mcsflow.io.status.run_status``: the
+    committed ``history`` rows): the latest sample, the peak so far and the rate since the
+    previous call.
 
-    Rows older than ``since`` (a wall-clock time, ``time.time()``) are not this attempt's: a
-    store about to be replaced by ``--overwrite`` says nothing until its new history exists.
+    A store whose history is older than ``since`` (a wall-clock time, ``time.time()``) is not
+    this attempt's: one about to be replaced by ``--overwrite`` says nothing until its new
+    history exists.
     """
 
     def __init__(self, store: Path, since: float) -> None:
@@ -158,37 +160,23 @@ class RunProgress:
 
     def __call__(self) -> str | None:
         from mcsflow.errors import InputFileError
-        from mcsflow.io import open_group
-        from mcsflow.loading.progress import progress_line
+        from mcsflow.io.status import run_status
+        from mcsflow.loading.progress import sample_line
 
-        head = self.store / "history" / "zarr.json"
         try:
-            if head.stat().st_mtime < self.since:
+            if (self.store / "history" / "zarr.json").stat().st_mtime < self.since:
                 return None
-            h = open_group(self.store, "history", retries=2)
-            n = int(h.sizes.get("sample", 0))
-            if n == 0:
-                return None
-            cols = {k: h[k].values for k in ("step", "strain", "stress")}
-            cracks = {k: int(h[k].values[-1]) for k in ("cracks_tensile", "cracks_shear")}
+            st = run_status(self.store)
         except (OSError, InputFileError, KeyError, ValueError):
             return None  # not written yet, or mid-flush: the next beat tries again
-        k = int(cols["stress"].argmax())
-        step, now = int(cols["step"][-1]), time.perf_counter()
+        if st.step is None:
+            return None
+        now = time.perf_counter()
         rate = float("nan")
         if self.last is not None and now > self.last[0]:
-            rate = (step - self.last[1]) / (now - self.last[0])
-        self.last = (now, step)
-        return progress_line(
-            step=step,
-            strain=float(cols["strain"][-1]),
-            stress=float(cols["stress"][-1]),
-            peak_stress=float(cols["stress"][k]),
-            peak_strain=float(cols["strain"][k]),
-            steps_per_s=rate,
-            elapsed_s=None,
-            **cracks,
-        )
+            rate = (st.step - self.last[1]) / (now - self.last[0])
+        self.last = (now, st.step)
+        return sample_line(st, rate)
 
 
 # --------------------------------------------------------------------------- stages

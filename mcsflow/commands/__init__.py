@@ -7,6 +7,7 @@ COMMANDS: tuple[str, ...] = (
     "run",
     "analyse",
     "report",
+    "status",
     "ensemble",
     "calibrate",
     "bench",

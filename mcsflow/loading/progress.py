@@ -61,6 +61,23 @@ def progress_line(
     return "  ".join(parts)
 
 
+def sample_line(st: object, steps_per_s: float = math.nan) -> str:
+    """:func:`progress_line` of a store's latest sample (an object with the attributes of
+    ``mcsflow.io.status.RunStatus``: ``step``, ``strain``, ``stress``, ``peak_stress``,
+    ``peak_strain``, ``cracks_tensile``, ``cracks_shear``), without an elapsed time."""
+    return progress_line(
+        step=int(st.step),  # type: ignore[attr-defined]
+        strain=float(st.strain),  # type: ignore[attr-defined]
+        stress=float(st.stress),  # type: ignore[attr-defined]
+        peak_stress=float(st.peak_stress),  # type: ignore[attr-defined]
+        peak_strain=float(st.peak_strain),  # type: ignore[attr-defined]
+        cracks_tensile=int(st.cracks_tensile),  # type: ignore[attr-defined]
+        cracks_shear=int(st.cracks_shear),  # type: ignore[attr-defined]
+        steps_per_s=steps_per_s,
+        elapsed_s=None,
+    )
+
+
 class ProgressLog:
     """Writes :func:`progress_line` through ``say`` at most once every ``every`` seconds.
 

@@ -317,6 +317,14 @@ def test_sigint_checkpoints_exits_130_and_resumes(
     assert _checkpoint_step(out) == 1500  # the checkpoint is at the step it stopped
     assert committed_rows(out, "history") == open_group(out, "history").sizes["sample"]
     assert open_group(out, "history")["step"].values[-1] == 1500
+    # `mcsflow status` of the interrupted store: not finished, at its checkpoint
+    st = run_cli("status", out, "--json")
+    assert st.returncode == 0, st.stderr
+    got = json.loads(st.stdout)
+    assert (got["complete"], got["step"], got["checkpoint_step"]) == (False, 1500, 1500)
+    line = run_cli("status", out).stdout.strip()
+    assert line.startswith(f"{out}: not finished; step 1500  ")
+    assert line.endswith("; last checkpoint at step 1500")
     resumed = run_cli("run", cfg, "--out", out, "--resume", "--json")
     assert resumed.returncode == 0, resumed.stderr
     assert_same_store(out, short_reference.store)
@@ -390,3 +398,33 @@ def test_negative_progress_interval_is_refused(tmp_path: Path, specimen_store: P
         "error: --progress-every: must be >= 0 seconds, got -5.0"
     ]
     assert not out.exists()
+
+
+def test_status_of_a_finished_run(short_reference: Reference) -> None:
+    """`mcsflow status --json` of a finished store: its last history sample, the peak of its
+    history, no checkpoint left; the plain line says the same."""
+    st = run_cli("status", short_reference.store, "--json")
+    assert st.returncode == 0, st.stderr
+    got = json.loads(st.stdout)
+    h = open_group(short_reference.store, "history").load()
+    k = int(np.argmax(h.stress.values))
+    assert got["complete"] is True and got["checkpoint_step"] is None
+    assert got["samples"] == h.sizes["sample"]
+    assert got["step"] == int(h.step[-1]) == short_reference.summary["steps"]
+    assert (got["stress"], got["strain"]) == (float(h.stress[-1]), float(h.strain[-1]))
+    assert (got["peak_stress"], got["peak_strain"]) == (float(h.stress[k]), float(h.strain[k]))
+    assert got["peak_stress"] == short_reference.summary["peak_stress_Pa"]
+    assert got["cracks_tensile"] + got["cracks_shear"] == short_reference.summary["cracks"]
+    line = run_cli("status", short_reference.store).stdout.strip()
+    assert line.startswith(f"{short_reference.store}: finished; step {got['step']}  ")
+    assert "; history written " in line and "checkpoint" not in line
+
+
+def test_status_of_what_is_not_a_run_store(tmp_path: Path, specimen_store: Path) -> None:
+    for path, needle in (
+        (specimen_store, "not a run store (no history group)"),
+        (tmp_path / "none.zarr", "not a Zarr v3 run store (no zarr.json)"),
+    ):
+        proc = run_cli("status", path)
+        assert proc.returncode == 2
+        assert proc.stderr.strip().splitlines() == [f"error: {path}: {needle}"]
