@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import math
 from typing import Self
 
 from pydantic import Field, model_validator
@@ -44,6 +45,14 @@ class LoadingConfig(Section):
     relax_steps: int = Field(
         2000, ge=0, description="relaxation steps after removing the vessel side walls [1]"
     )
+    relax_time: float | None = Field(
+        None,
+        ge=0.0,
+        description="relaxation time [s] instead of relax_steps (leave relax_steps unset): "
+        "ceil(relax_time / dt) steps, "
+        "so studies at other time steps relax for the same time (the freed specimen rings, and "
+        "where loading starts in that ringing moves the peak: docs/timestep.md)",
+    )
     relax_damping: float | None = Field(
         None,
         ge=0.0,
@@ -62,4 +71,16 @@ class LoadingConfig(Section):
             raise ValueError("monitoring_strains must lie in (0, strain_limit)")
         if self.stop_min_strain > self.strain_limit:
             raise ValueError("stop_min_strain must not exceed strain_limit")
+        # a study's dump carries both keys: relax_steps at its default does not conflict
+        default_steps = type(self).model_fields["relax_steps"].default
+        if self.relax_time is not None and self.relax_steps != default_steps:
+            raise ValueError("relax_steps and relax_time: give one of them")
         return self
+
+    def relaxation_steps(self, dt: float) -> int:
+        """Steps of the relaxation at time step ``dt`` [s]: ``relax_steps``, or
+        ceil(``relax_time`` / dt) when the study gives a time (a rounding guard keeps an exact
+        multiple of dt from taking one step more)."""
+        if self.relax_time is None:
+            return self.relax_steps
+        return math.ceil(self.relax_time / dt * (1.0 - 1e-12))

@@ -1,7 +1,7 @@
 """The uniaxial compression test of section 4 of the paper, on an engine :class:`Simulation`.
 
-Protocol: the vessel's side walls are removed, the specimen relaxes for ``relax_steps`` (with
-local damping ``relax_damping``, default the engine's), then the
+Protocol: the vessel's side walls are removed, the specimen relaxes for ``relax_steps`` (or
+``relax_time``; with local damping ``relax_damping``, default the engine's), then the
 top and bottom platens (walls) move toward each other at ``platen_speed`` each; the sides are free.
 The platens start from rest and reach full speed along a half-cosine ramp,
 v(t) = v (1 − cos(π t / t_r)) / 2 for t < t_r, with t_r = ``platen_ramp_strain`` · g0 / (2 v): a
@@ -135,12 +135,13 @@ class UniaxialTest:
             sim.remove_walls(list(self.sides))
         for w in (self.bottom, self.top):
             sim.set_wall_velocity(w, 0.0, 0.0)
-        if self.cfg.relax_steps:
+        relax = self.cfg.relaxation_steps(sim.dt)
+        if relax:
             alpha = sim.damping
             if self.cfg.relax_damping is not None:
                 sim.damping = self.cfg.relax_damping
             try:
-                sim.run(self.cfg.relax_steps)
+                sim.run(relax)
             finally:
                 sim.damping = alpha
         self.gap0 = self._gap()

@@ -42,6 +42,11 @@ def test_empty_file_gives_defaults(tmp_path: Path) -> None:
         ("[calcite]\nr_min = -1e-4\n", r"calcite\.r_min: Input should be greater than 0"),
         ("[calcite]\ngamma = 1.0\n", r"calcite\.gamma: Input should be less than 1"),
         ("[loading]\nplaten_speed = 0\n", r"loading\.platen_speed: Input should be greater"),
+        (
+            "[loading]\nrelax_steps = 1000\nrelax_time = 4e-5\n",
+            r"loading: relax_steps and relax_time: give one of them",
+        ),
+        ("[loading]\nrelax_time = -1e-5\n", r"loading\.relax_time: Input should be greater"),
         ("[materials.sand_sand]\nemod = -1\n", r"materials\.sand_sand\.emod: Input should be"),
         ("[engine]\nquality_factor = -3\n", r"engine\.quality_factor: Input should be greater"),
     ],
@@ -129,3 +134,16 @@ def test_fast_study_is_the_calibrated_study_at_another_step() -> None:
     assert (fast.engine.safety_factor, fast.loading.relax_damping) == (1.25, 0.7)
     assert settle_params(fast) == settle_params(cal)
     assert packing_params(fast) == packing_params(cal)
+
+
+def test_relaxation_is_a_step_count_or_a_time() -> None:
+    """relax_steps as given; relax_time as ceil(t / dt) steps, an exact multiple of dt not
+    rounded up by one; a dump with relax_steps at its default and a time loads again."""
+    from mcsflow.config.loading import LoadingConfig
+
+    assert LoadingConfig(relax_steps=1280).relaxation_steps(3.3e-8) == 1280
+    timed = LoadingConfig(relax_time=4.2e-5)
+    assert timed.relaxation_steps(2.1e-8) == 2000  # 4.2e-5 / 2.1e-8 = 2000.0000000000002
+    assert timed.relaxation_steps(2.0e-8) == 2100
+    assert timed.relaxation_steps(3.3e-8) == 1273  # 1272.7: the time is reached, not cut short
+    assert LoadingConfig.model_validate(timed.model_dump()) == timed

@@ -19,6 +19,7 @@ import zarr
 from mcsflow.io import committed_rows, open_group, open_run, validate_store
 from mcsflow.runner import HOLD_ENV
 from tests.run.conftest import (
+    SHORT,
     SMALL_STUDY,
     Reference,
     assert_same_store,
@@ -428,3 +429,20 @@ def test_status_of_what_is_not_a_run_store(tmp_path: Path, specimen_store: Path)
         proc = run_cli("status", path)
         assert proc.returncode == 2
         assert proc.stderr.strip().splitlines() == [f"error: {path}: {needle}"]
+
+
+def test_relax_time_relaxes_the_steps_it_spans(
+    tmp_path: Path, specimen_store: Path, short_reference: Reference
+) -> None:
+    """``loading.relax_time`` = 1000 Δt gives the short run's relaxation of ``relax_steps`` =
+    1000 exactly: the same store, bit for bit, and the same summary."""
+    dt = float(open_group(short_reference.store, "cracks").attrs["timestep"])
+    loading = {**SHORT["loading"], "relax_steps": 2000, "relax_time": 1000 * dt}
+    cfg = study_variant(tmp_path, "timed", loading=loading, output=SHORT["output"])
+    out = tmp_path / "timed.zarr"
+    proc = run_cli("run", cfg, "--out", out, "--specimen", specimen_store, "--json")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    ref = {k: v for k, v in short_reference.summary.items() if k != "seconds"}
+    assert {k: v for k, v in summary.items() if k != "seconds"} == ref
+    assert_same_store(out, short_reference.store)
