@@ -18,9 +18,9 @@ import numpy as np
 import numpy.typing as npt
 
 from mcsflow.config.ae import AEConfig
-from mcsflow.config.engine import STABLE_FACTOR, EngineConfig
+from mcsflow.config.engine import EngineConfig
 from mcsflow.engine import Simulation
-from mcsflow.errors import ConfigError
+from mcsflow.errors import ConfigError, RunError
 from mcsflow.materials import Material, MaterialTable, poisson_from_kratio, shear_wave_speed
 
 F64 = npt.NDArray[np.float64]
@@ -30,20 +30,22 @@ _WAVE_CLASS = {int(Material.SAND): 0, int(Material.CALCITE): 2}
 
 
 def set_timestep(eng: EngineConfig, sim: Simulation) -> float:
-    """Set Δt [s] of ``sim``: ``engine.timestep`` if given (refused above √2 × the critical
-    step, the guaranteed-stable bound), else ``safety_factor`` × the critical step. Returns Δt."""
-    crit = sim.critical_timestep()
-    if eng.timestep is not None:
-        if eng.timestep > STABLE_FACTOR * crit:
-            raise ConfigError(
-                f"engine.timestep: {eng.timestep:.4g} s is above the stable step "
-                f"{STABLE_FACTOR * crit:.4g} s of this specimen (sqrt(2) x its critical step "
-                f"{crit:.4g} s); lower it or leave it unset "
-                f"(default {eng.safety_factor} x critical)"
-            )
+    """Set Δt [s] of ``sim``: ``engine.timestep`` if given, else ``safety_factor`` × the
+    critical step. Returns Δt.
+
+    The bound is the engine's (``Simulation.dt`` refuses a step above √2 × the critical step,
+    the guaranteed-stable bound); a fixed ``engine.timestep`` above it is a :class:`ConfigError`
+    that says what to change.
+    """
+    if eng.timestep is None:
+        sim.dt = eng.safety_factor * sim.critical_timestep()
+        return sim.dt
+    try:
         sim.dt = eng.timestep
-    else:
-        sim.dt = eng.safety_factor * crit
+    except RunError as err:
+        raise ConfigError(
+            f"{err}; lower it or leave it unset (default {eng.safety_factor} x critical)"
+        ) from None
     return sim.dt
 
 
