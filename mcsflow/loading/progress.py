@@ -2,12 +2,11 @@
 
 A run at the paper's size takes an hour or more, often under ``nohup`` or a batch scheduler,
 where a redrawn progress bar shows nothing until the end. :class:`ProgressLog` turns the run's
-history samples into one line every ``every`` seconds of wall time::
+history samples into one line every ``every`` seconds of wall time (the demo's run, scale 0.1,
+one line, wrapped here)::
 
-    step 120000  ε 2.100 ‰  σ 2.810 MPa  peak 2.810 MPa at 2.100 ‰  cracks 312 (290 T, 22 S)
-    42 steps/s  14m10s
-
-(one line; wrapped here).
+    step 18350  ε 4.040 ‰  σ 4.026 MPa  peak 4.026 MPa at 4.040 ‰  cracks 16 (16 T, 0 S)
+    3518 steps/s  4.0 s
 
 :func:`progress_line` formats one such line from the numbers alone, so a workflow that reads a
 live run store (``history`` group) writes the same line as the run itself.
