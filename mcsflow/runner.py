@@ -479,8 +479,7 @@ def start_run(
         )
         store.set_group_attrs("cracks", timestep=sim.dt)
         test = _uniaxial(study, sim)
-        relax = study.loading.relaxation_steps(sim.dt)
-        log(f"relaxing {relax} steps without side walls (dt = {sim.dt:.3g} s)")
+        log(f"relaxing {test.relax_steps} steps without side walls (dt = {sim.dt:.3g} s)")
         with numba_threads(study.engine.threads):
             test.prepare()
         job = CompressionRun(study, store, sim, test, seed=seed)

@@ -77,16 +77,19 @@ def run_status(path: str | Path) -> RunStatus:
          "cracks_shear"),
     )  # fmt: skip
     if n > 0:
-        cols = {k: np.asarray(h[k].values) for k in ("step", "strain", "stress")}
-        k = int(np.argmax(cols["stress"]))
+        # the whole stress column for the peak; of the others only the rows needed
+        stress = np.asarray(h["stress"].values)
+        k = int(np.argmax(stress))
+        strain = h["strain"].isel(sample=[k, n - 1]).values
+        last = h[["step", "cracks_tensile", "cracks_shear"]].isel(sample=n - 1).load()
         values.update(
-            step=int(cols["step"][-1]),
-            strain=float(cols["strain"][-1]),
-            stress=float(cols["stress"][-1]),
-            peak_stress=float(cols["stress"][k]),
-            peak_strain=float(cols["strain"][k]),
-            cracks_tensile=int(h["cracks_tensile"].values[-1]),
-            cracks_shear=int(h["cracks_shear"].values[-1]),
+            step=int(last["step"]),
+            strain=float(strain[1]),
+            stress=float(stress[-1]),
+            peak_stress=float(stress[k]),
+            peak_strain=float(strain[0]),
+            cracks_tensile=int(last["cracks_tensile"]),
+            cracks_shear=int(last["cracks_shear"]),
         )
     return RunStatus(
         path=str(store),

@@ -128,6 +128,11 @@ class UniaxialTest:
         pos = self.sim.wall_positions()
         return float(pos[self.top, 1] - pos[self.bottom, 1])
 
+    @property
+    def relax_steps(self) -> int:
+        """Steps of the relaxation at the simulation's Δt (``relax_steps`` or ``relax_time``)."""
+        return self.cfg.relaxation_steps(self.sim.dt)
+
     def prepare(self) -> None:
         """Remove the side walls, relax, record the reference gap and width, start the platens."""
         sim = self.sim
@@ -135,7 +140,7 @@ class UniaxialTest:
             sim.remove_walls(list(self.sides))
         for w in (self.bottom, self.top):
             sim.set_wall_velocity(w, 0.0, 0.0)
-        relax = self.cfg.relaxation_steps(sim.dt)
+        relax = self.relax_steps
         if relax:
             alpha = sim.damping
             if self.cfg.relax_damping is not None:
